@@ -48,6 +48,7 @@ add_subdirectory(driver)
 add_subdirectory(calib)
 add_subdirectory(config)
 add_subdirectory(sim)
+add_subdirectory(localizer)
 add_subdirectory(pipeline)
 add_subdirectory(tools)
 
