@@ -1,3 +1,4 @@
 # localizer/: from a point cloud with intensity to a pose on the map. Knows nothing of packets,
 # encoders or threads (a caller-owned worker pool is passed in).
 add_subdirectory(features)
+add_subdirectory(match)

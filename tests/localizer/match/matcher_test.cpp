@@ -1,0 +1,270 @@
+#include "localizer/match/matcher.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "platform/thread.hpp"
+#include "platform/worker_pool.hpp"
+
+namespace ishot::localizer {
+namespace {
+
+// Rows of non-negative histogram-like values, unit norm (as SHOT/ISHOT rows are).
+DescriptorBlock random_block(std::size_t rows, int dims, uint32_t seed) {
+  DescriptorBlock block(rows, dims);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (std::size_t i = 0; i < rows; ++i) {
+    auto r = block.row(i);
+    double n2 = 0.0;
+    for (auto& v : r) {
+      // Sparse like histograms when long; dense when short so that no row is all zero.
+      v = (dims < 64 || u(rng) < 0.3f) ? u(rng) : 0.0f;
+      n2 += static_cast<double>(v) * v;
+    }
+    const auto inv = static_cast<float>(1.0 / std::sqrt(std::max(n2, 1e-12)));
+    for (auto& v : r) v *= inv;
+  }
+  return block;
+}
+
+// The plain definition: ok rows only, double sum, lower row wins ties.
+std::vector<Match2> reference(const DescriptorDatabase& db, const DescriptorBlock& queries) {
+  std::vector<Match2> out(queries.rows());
+  for (std::size_t i = 0; i < queries.rows(); ++i) {
+    if (queries.status(i) != FeatureStatus::kOk) continue;
+    double d1 = INFINITY, d2 = INFINITY;
+    uint32_t r1 = kNoRow, r2 = kNoRow;
+    for (std::size_t r = 0; r < db.size(); ++r) {
+      double s = 0.0;
+      for (int k = 0; k < db.dims(); ++k) {
+        const double d = static_cast<double>(queries.row(i)[k]) - db.row(r)[k];
+        s += d * d;
+      }
+      if (s < d1) {
+        d2 = d1;
+        r2 = r1;
+        d1 = s;
+        r1 = static_cast<uint32_t>(r);
+      } else if (s < d2) {
+        d2 = s;
+        r2 = static_cast<uint32_t>(r);
+      }
+    }
+    if (r1 != kNoRow) out[i].best = r1, out[i].best_dist = static_cast<float>(std::sqrt(d1));
+    if (r2 != kNoRow) out[i].second = r2, out[i].second_dist = static_cast<float>(std::sqrt(d2));
+  }
+  return out;
+}
+
+void expect_same(const std::vector<Match2>& got, const std::vector<Match2>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(got[i].best, want[i].best);
+    EXPECT_EQ(got[i].second, want[i].second);
+    if (want[i].best != kNoRow) {
+      EXPECT_NEAR(got[i].best_dist, want[i].best_dist, 1e-4 * want[i].best_dist + 1e-7);
+    }
+    if (want[i].second != kNoRow) {
+      EXPECT_NEAR(got[i].second_dist, want[i].second_dist, 1e-4 * want[i].second_dist + 1e-7);
+    }
+  }
+}
+
+struct Pools {
+  platform::ThreadFactory factory;
+  platform::WorkerPool one{factory, {.workers = 1}};
+  platform::WorkerPool three{factory, {.workers = 3}};
+};
+
+TEST(Matcher, EqualsDoubleLoopAcrossTilesAndPools) {
+  Pools pools;
+  // Tiles much smaller than the data, with ragged ends, to exercise the blocking.
+  const MatcherConfig config{.query_tile = 16, .db_tile = 100, .candidates = 4};
+  Matcher matcher(config, 3);
+  DescriptorDatabase db(kShotDims);
+  const DescriptorBlock a = random_block(700, kShotDims, 1);
+  const DescriptorBlock b = random_block(333, kShotDims, 2);
+  db.add_place(a, 7);
+  db.add_place(b, 9);
+  ASSERT_EQ(db.size(), 1033u);
+  EXPECT_EQ(db.entry(700).place_id, 9u);
+  EXPECT_EQ(db.entry(700).keypoint, 0u);
+  DescriptorBlock queries = random_block(101, kShotDims, 3);
+  // A query equal to a database row matches it at distance 0.
+  std::copy(b.row(5).begin(), b.row(5).end(), queries.row(10).begin());
+  const auto want = reference(db, queries);
+  std::vector<Match2> got1, got3;
+  matcher.match(db, queries, pools.one, got1);
+  matcher.match(db, queries, pools.three, got3);
+  expect_same(got1, want);
+  expect_same(got3, want);
+  EXPECT_EQ(got1[10].best, 705u);
+  EXPECT_EQ(got1[10].best_dist, 0.0f);
+  EXPECT_EQ(got1[10].tau(), 0.0f);
+  for (std::size_t i = 0; i < got1.size(); ++i) {
+    EXPECT_EQ(got1[i].best, got3[i].best);
+    EXPECT_EQ(got1[i].best_dist, got3[i].best_dist);  // bit for bit
+    EXPECT_LE(got1[i].tau(), 1.0f);
+    EXPECT_GE(got1[i].tau(), 0.0f);
+  }
+}
+
+TEST(Matcher, TiesGoToTheLowerRowAndFallBackToTheExactLoop) {
+  Pools pools;
+  Matcher matcher({.query_tile = 8, .db_tile = 7, .candidates = 2}, 3);
+  DescriptorDatabase db(4);
+  // Rows 2..11 identical: the two winners must be rows 2 and 3 although the approximate list
+  // (2 candidates) cannot prove it on its own.
+  DescriptorBlock block(12, 4);
+  for (std::size_t i = 0; i < 12; ++i) {
+    for (int k = 0; k < 4; ++k) block.row(i)[k] = (i >= 2) ? 0.5f : 1.0f + static_cast<float>(i);
+  }
+  db.add_place(block, 0);
+  DescriptorBlock queries(3, 4);
+  for (int k = 0; k < 4; ++k) queries.row(0)[k] = 0.5f;
+  for (int k = 0; k < 4; ++k) queries.row(1)[k] = 0.4f;
+  queries.row(2)[0] = 1.0f;
+  for (int k = 1; k < 4; ++k) queries.row(2)[k] = 1.0f;
+  std::vector<Match2> got;
+  matcher.match(db, queries, pools.three, got);
+  expect_same(got, reference(db, queries));
+  EXPECT_EQ(got[0].best, 2u);
+  EXPECT_EQ(got[0].second, 3u);
+  EXPECT_EQ(got[0].tau(), 1.0f);  // both at distance 0
+  EXPECT_EQ(got[1].best, 2u);
+  EXPECT_EQ(got[1].second, 3u);
+  EXPECT_FLOAT_EQ(got[1].tau(), 1.0f);
+  EXPECT_GE(matcher.last_exact_fallbacks(), 2u);
+}
+
+TEST(Matcher, EmptyAndSingleRowDatabase) {
+  Pools pools;
+  Matcher matcher({}, 1);
+  DescriptorDatabase db(kFpfhDims);
+  const DescriptorBlock queries = random_block(5, kFpfhDims, 4);
+  std::vector<Match2> got;
+  matcher.match(db, queries, pools.one, got);
+  ASSERT_EQ(got.size(), 5u);
+  for (const auto& m : got) {
+    EXPECT_FALSE(m.valid());
+    EXPECT_EQ(m.second, kNoRow);
+    EXPECT_EQ(m.tau(), 1.0f);
+  }
+  db.add_place(random_block(1, kFpfhDims, 5), 3);
+  matcher.match(db, queries, pools.one, got);
+  expect_same(got, reference(db, queries));
+  for (const auto& m : got) {
+    EXPECT_EQ(m.best, 0u);
+    EXPECT_EQ(m.second, kNoRow);
+    EXPECT_TRUE(std::isinf(m.second_dist));
+    EXPECT_EQ(m.tau(), 1.0f);  // no second neighbour: no evidence of distinctiveness
+  }
+  DescriptorBlock no_queries(0, kFpfhDims);
+  matcher.match(db, no_queries, pools.one, got);
+  EXPECT_TRUE(got.empty());
+}
+
+TEST(Matcher, OnlyOkRowsTakePart) {
+  Pools pools;
+  Matcher matcher({.query_tile = 4, .db_tile = 16, .candidates = 3}, 1);
+  DescriptorBlock block = random_block(40, 8, 6);
+  // Non-ok rows are zero by contract; make them attractive to prove they are skipped anyway.
+  block.status(3) = FeatureStatus::kDegenerateFrame;
+  block.status(17) = FeatureStatus::kTooFewNeighbors;
+  DescriptorBlock queries = random_block(9, 8, 7);
+  std::copy(block.row(3).begin(), block.row(3).end(), queries.row(0).begin());
+  queries.status(4) = FeatureStatus::kNoNormal;
+  DescriptorDatabase db(8);
+  std::vector<DatabaseEntry> entries(40);
+  for (uint32_t i = 0; i < 40; ++i) entries[i] = {i / 10, 100 + i};
+  db.add(block, entries);
+  ASSERT_EQ(db.size(), 38u);
+  EXPECT_EQ(db.entry(3).keypoint, 104u);   // row 3 skipped
+  EXPECT_EQ(db.entry(16).keypoint, 118u);  // rows 3 and 17 skipped
+  std::vector<Match2> got;
+  matcher.match(db, queries, pools.one, got);
+  expect_same(got, reference(db, queries));
+  EXPECT_FALSE(got[4].valid());
+  EXPECT_GT(got[0].best_dist, 0.0f);  // the skipped row 3 would have been at distance 0
+}
+
+TEST(Matcher, SetupErrorsThrow) {
+  Pools pools;
+  EXPECT_THROW(Matcher({.candidates = 1}, 1), std::invalid_argument);
+  EXPECT_THROW(DescriptorDatabase(0), std::invalid_argument);
+  DescriptorDatabase db(8);
+  std::vector<DatabaseEntry> entries(3);
+  EXPECT_THROW(db.add(random_block(4, 8, 1), entries), std::invalid_argument);
+  EXPECT_THROW(db.add_place(random_block(4, 9, 1), 0), std::invalid_argument);
+  db.add_place(random_block(4, 8, 1), 0);
+  Matcher matcher({}, 1);
+  std::vector<Match2> got;
+  EXPECT_THROW(matcher.match(db, random_block(2, 9, 1), pools.one, got), std::invalid_argument);
+  EXPECT_THROW(matcher.match(db, random_block(2, 8, 1), pools.three, got), std::invalid_argument);
+}
+
+// The paper's scale (Sec. IV-B: ~350 keypoints per place, ~300 per scan) at ISHOT's 1344 dims:
+// 30,000 database rows x 300 queries. The naive loop runs on a sample of queries and must agree.
+TEST(Matcher, FullSizeIsExactAndFasterThanANaiveLoop) {
+  Pools pools;
+  constexpr std::size_t kDbRows = 30000, kQueries = 300, kNaiveSample = 10;
+  DescriptorDatabase db(kIshotDims);
+  db.add_place(random_block(kDbRows, kIshotDims, 11), 0);
+  const DescriptorBlock queries = random_block(kQueries, kIshotDims, 12);
+  Matcher matcher({}, 3);
+  std::vector<Match2> got;
+  const auto t0 = std::chrono::steady_clock::now();
+  matcher.match(db, queries, pools.one, got);
+  const auto t1 = std::chrono::steady_clock::now();
+  const double matcher_s = std::chrono::duration<double>(t1 - t0).count();
+
+  DescriptorBlock sample(kNaiveSample, kIshotDims);
+  for (std::size_t i = 0; i < kNaiveSample; ++i) {
+    std::copy(queries.row(i * 15).begin(), queries.row(i * 15).end(), sample.row(i).begin());
+  }
+  const auto t2 = std::chrono::steady_clock::now();
+  const auto want = reference(db, sample);
+  const auto t3 = std::chrono::steady_clock::now();
+  const double naive_s = std::chrono::duration<double>(t3 - t2).count() *
+                         (kQueries / static_cast<double>(kNaiveSample));
+  // The naive loop one would write first: float accumulation over the raw rows.
+  const auto t4 = std::chrono::steady_clock::now();
+  std::vector<uint32_t> naive_best(kNaiveSample, kNoRow);
+  for (std::size_t i = 0; i < kNaiveSample; ++i) {
+    float best = INFINITY;
+    const float* q = sample.row(i).data();
+    for (std::size_t r = 0; r < db.size(); ++r) {
+      const float* d = db.row(r).data();
+      float s = 0.0f;
+      for (int k = 0; k < kIshotDims; ++k) s += (q[k] - d[k]) * (q[k] - d[k]);
+      if (s < best) best = s, naive_best[i] = static_cast<uint32_t>(r);
+    }
+  }
+  const auto t5 = std::chrono::steady_clock::now();
+  const double naive_float_s = std::chrono::duration<double>(t5 - t4).count() *
+                               (kQueries / static_cast<double>(kNaiveSample));
+  for (std::size_t i = 0; i < kNaiveSample; ++i) EXPECT_EQ(naive_best[i], want[i].best);
+  std::vector<Match2> got_sample;
+  for (std::size_t i = 0; i < kNaiveSample; ++i) got_sample.push_back(got[i * 15]);
+  expect_same(got_sample, want);
+  std::printf(
+      "matcher 30000 x 300 x 1344, 1 worker: %.3f s; naive loops extrapolated from %zu "
+      "queries: double %.3f s (%.1fx), float %.3f s (%.1fx); exact fallbacks %zu\n",
+      matcher_s, kNaiveSample, naive_s, naive_s / matcher_s, naive_float_s,
+      naive_float_s / matcher_s, matcher.last_exact_fallbacks());
+  RecordProperty("naive_float_s", std::to_string(naive_float_s));
+  RecordProperty("matcher_s", std::to_string(matcher_s));
+  RecordProperty("naive_s", std::to_string(naive_s));
+  EXPECT_EQ(matcher.last_exact_fallbacks(), 0u);
+  EXPECT_LT(matcher_s, naive_float_s);
+}
+
+}  // namespace
+}  // namespace ishot::localizer
