@@ -1,0 +1,43 @@
+#pragma once
+// Voxel-grid downsampling (paper Sec. IV-B: 0.4 m leaves, "the average is taken for all intensity
+// measurements inside the voxel"). Leaf (i, j, k) holds the points with floor(x / leaf) == i etc.
+// (half-open leaves; x and the float leaf_size_m widened to double, so points far from the origin
+// and points exactly on a leaf face are binned exactly). Each non-empty leaf becomes one point: the
+// mean of x, y, z and intensity of its points. Points with any non-finite field (x, y, z or
+// intensity) are skipped.
+//
+// Output order is deterministic: leaves sorted by (k, j, i), i.e. z-major, then y, then x, the
+// same order as PCL's VoxelGrid (whose leaf index is i + j*nx + k*nx*ny). Differences from PCL:
+// we always average intensity with the position (PCL's downsample_all_data), and our leaf index
+// is floor(x / leaf) in the cloud's own frame, PCL's floor(x * (1 / leaf)) in float, so a point
+// within float rounding of a leaf face can land in the neighbouring leaf there.
+//
+// Cost: one pass for the bounding box, one for the leaf keys, an LSD radix sort of 64-bit keys
+// (stable, so points of one leaf are summed in input order: bit-identical output), one pass to
+// average. Allocates only `out` and the scratch; with a reused VoxelGridScratch and an `out` of
+// sufficient capacity a call allocates nothing. Not thread-safe per scratch; `in` is read only.
+// Throws std::invalid_argument for a leaf size <= 0 or non-finite, `&in == &out`, arrays of
+// unequal length, or a cloud so large that the leaf count overflows 64 bits.
+#include <cstdint>
+#include <vector>
+
+#include "localizer/features/cloud.hpp"
+
+namespace ishot::localizer {
+
+struct VoxelGridConfig {
+  float leaf_size_m = 0.4f;  // paper Sec. IV-B, after Bosse and Zlot 2013
+};
+
+// Reusable working memory of voxelize (contents are internal).
+struct VoxelGridScratch {
+  std::vector<uint64_t> keys, keys_tmp;
+  std::vector<uint32_t> order, order_tmp;
+};
+
+// Averages x, y, z and intensity of the points in each leaf; empty in -> empty out.
+void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out);
+void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
+              VoxelGridScratch& scratch);
+
+}  // namespace ishot::localizer

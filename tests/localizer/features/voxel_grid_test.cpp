@@ -1,0 +1,206 @@
+#include "localizer/features/voxel_grid.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <tuple>
+
+#include "tests/support/counting_allocator.hpp"
+
+namespace ishot::localizer {
+namespace {
+
+struct Sum {
+  double x = 0, y = 0, z = 0, i = 0;
+  int n = 0;
+};
+
+// Plain reference: a std::map keyed (k, j, i), which iterates in the documented output order.
+Cloud reference_voxelize(const Cloud& in, float leaf_size_m) {
+  const double leaf = leaf_size_m;  // the leaf is the float the caller gave
+  std::map<std::tuple<int64_t, int64_t, int64_t>, Sum> leaves;
+  for (std::size_t p = 0; p < in.size(); ++p) {
+    if (!std::isfinite(in.x[p]) || !std::isfinite(in.y[p]) || !std::isfinite(in.z[p]) ||
+        !std::isfinite(in.intensity[p])) {
+      continue;
+    }
+    const auto key = std::make_tuple(static_cast<int64_t>(std::floor(in.z[p] / leaf)),
+                                     static_cast<int64_t>(std::floor(in.y[p] / leaf)),
+                                     static_cast<int64_t>(std::floor(in.x[p] / leaf)));
+    Sum& s = leaves[key];
+    s.x += in.x[p];
+    s.y += in.y[p];
+    s.z += in.z[p];
+    s.i += in.intensity[p];
+    ++s.n;
+  }
+  Cloud out;
+  for (const auto& [key, s] : leaves) {
+    out.push_back(static_cast<float>(s.x / s.n), static_cast<float>(s.y / s.n),
+                  static_cast<float>(s.z / s.n), static_cast<float>(s.i / s.n));
+  }
+  return out;
+}
+
+void expect_same(const Cloud& ours, const Cloud& ref, float tol) {
+  ASSERT_EQ(ours.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    ASSERT_NEAR(ours.x[i], ref.x[i], tol) << "leaf " << i;
+    ASSERT_NEAR(ours.y[i], ref.y[i], tol) << "leaf " << i;
+    ASSERT_NEAR(ours.z[i], ref.z[i], tol) << "leaf " << i;
+    ASSERT_NEAR(ours.intensity[i], ref.intensity[i], 1e-5f) << "leaf " << i;
+  }
+}
+
+Cloud random_cloud(std::size_t n, float offset, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-20.0f, 20.0f);
+  std::uniform_real_distribution<float> v(0.0f, 1.0f);
+  std::uniform_int_distribution<int> grid(-50, 50);
+  Cloud c;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i % 5 == 0) {
+      // Exactly on leaf faces (multiples of 0.4 in float, as a sensor could produce).
+      c.push_back(offset + static_cast<float>(grid(rng)) * 0.4f,
+                  static_cast<float>(grid(rng)) * 0.4f, static_cast<float>(grid(rng)) * 0.4f,
+                  v(rng));
+    } else {
+      c.push_back(offset + u(rng), u(rng), u(rng) * 0.1f, v(rng));
+    }
+  }
+  return c;
+}
+
+TEST(Voxelize, MatchesMapReferenceIncludingNegativeAndFaceCoordinates) {
+  const Cloud in = random_cloud(50000, 0.0f, 1);
+  Cloud out;
+  voxelize(in, {}, out);
+  const Cloud ref = reference_voxelize(in, 0.4f);
+  EXPECT_GT(ref.size(), 10000u);
+  expect_same(out, ref, 1e-5f);
+}
+
+TEST(Voxelize, PointsOnALeafFaceBelongToTheUpperLeaf) {
+  Cloud in;
+  in.push_back(1.0f, 0.0f, 0.0f, 1.0f);      // leaf x = 2 of 0.5 m leaves
+  in.push_back(0.999f, 0.0f, 0.0f, 3.0f);    // leaf x = 1
+  in.push_back(-0.5f, 0.0f, 0.0f, 5.0f);     // leaf x = -1 ([-0.5, 0))
+  in.push_back(-0.25f, 0.0f, 0.0f, 7.0f);    // leaf x = -1
+  in.push_back(-0.5001f, 0.0f, 0.0f, 9.0f);  // leaf x = -2
+  Cloud out;
+  voxelize(in, {.leaf_size_m = 0.5f}, out);
+  ASSERT_EQ(out.size(), 4u);
+  // Sorted by leaf: x = -2, -1, 1, 2.
+  EXPECT_FLOAT_EQ(out.x[0], -0.5001f);
+  EXPECT_FLOAT_EQ(out.x[1], -0.375f);
+  EXPECT_FLOAT_EQ(out.intensity[1], 6.0f);
+  EXPECT_FLOAT_EQ(out.x[2], 0.999f);
+  EXPECT_FLOAT_EQ(out.x[3], 1.0f);
+}
+
+TEST(Voxelize, OrderIsZMajorThenYThenX) {
+  Cloud in;
+  in.push_back(0.1f, 0.1f, 1.1f, 0.0f);  // (0, 0, 1)
+  in.push_back(1.1f, 0.1f, 0.1f, 0.0f);  // (1, 0, 0)
+  in.push_back(0.1f, 1.1f, 0.1f, 0.0f);  // (0, 1, 0)
+  in.push_back(0.1f, 0.1f, 0.1f, 0.0f);  // (0, 0, 0)
+  Cloud out;
+  voxelize(in, {.leaf_size_m = 1.0f}, out);
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_FLOAT_EQ(out.x[0], 0.1f);
+  EXPECT_FLOAT_EQ(out.x[1], 1.1f);
+  EXPECT_FLOAT_EQ(out.y[2], 1.1f);
+  EXPECT_FLOAT_EQ(out.z[3], 1.1f);
+}
+
+TEST(Voxelize, FarFromTheOriginMatchesReference) {
+  // 100 km east: float spacing there is 7.8 mm, keys must still be exact.
+  const Cloud in = random_cloud(20000, 1.0e5f, 2);
+  Cloud out;
+  voxelize(in, {}, out);
+  expect_same(out, reference_voxelize(in, 0.4f), 0.02f);
+}
+
+TEST(Voxelize, NonFinitePointsAreSkipped) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  Cloud in;
+  in.push_back(0.1f, 0.1f, 0.1f, 2.0f);
+  in.push_back(nan, 0.1f, 0.1f, 100.0f);
+  in.push_back(0.2f, inf, 0.1f, 100.0f);
+  in.push_back(0.2f, 0.1f, -inf, 100.0f);
+  in.push_back(0.3f, 0.1f, 0.1f, nan);
+  in.push_back(0.3f, 0.3f, 0.1f, 4.0f);
+  Cloud out;
+  voxelize(in, {}, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_FLOAT_EQ(out.intensity[0], 3.0f);
+  EXPECT_FLOAT_EQ(out.x[0], 0.2f);
+
+  Cloud only_nan;
+  only_nan.push_back(nan, nan, nan, nan);
+  voxelize(only_nan, {}, out);
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(Voxelize, EmptyAndOnePoint) {
+  Cloud in, out;
+  out.push_back(1, 2, 3, 4);
+  voxelize(in, {}, out);
+  EXPECT_TRUE(out.empty());
+  in.push_back(-7.3f, 2.5f, 0.01f, 0.5f);
+  voxelize(in, {}, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out.x[0], -7.3f);
+  EXPECT_EQ(out.intensity[0], 0.5f);
+}
+
+TEST(Voxelize, BadInputThrows) {
+  Cloud in, out;
+  in.push_back(0, 0, 0, 0);
+  EXPECT_THROW(voxelize(in, {.leaf_size_m = 0.0f}, out), std::invalid_argument);
+  EXPECT_THROW(voxelize(in, {.leaf_size_m = -1.0f}, out), std::invalid_argument);
+  EXPECT_THROW(voxelize(in, {.leaf_size_m = std::numeric_limits<float>::quiet_NaN()}, out),
+               std::invalid_argument);
+  EXPECT_THROW(voxelize(in, {}, in), std::invalid_argument);
+  Cloud huge;
+  huge.push_back(3.0e38f, 0, 0, 0);
+  huge.push_back(-3.0e38f, 0, 0, 0);
+  EXPECT_THROW(voxelize(huge, {.leaf_size_m = 1e-20f}, out), std::invalid_argument);
+  Cloud ragged = in;
+  ragged.intensity.clear();
+  EXPECT_THROW(voxelize(ragged, {}, out), std::invalid_argument);
+}
+
+TEST(Voxelize, InputOrderDoesNotChangeTheResult) {
+  Cloud in = random_cloud(5000, 0.0f, 3);
+  Cloud a, b;
+  voxelize(in, {}, a);
+  std::vector<std::size_t> perm(in.size());
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), std::mt19937(4));
+  Cloud shuffled;
+  for (std::size_t p : perm) shuffled.push_back(in.x[p], in.y[p], in.z[p], in.intensity[p]);
+  voxelize(shuffled, {}, b);
+  expect_same(b, a, 1e-6f);
+}
+
+TEST(Voxelize, ScratchOverloadDoesNotAllocateOnRepeat) {
+  const Cloud in = random_cloud(20000, 0.0f, 5);
+  VoxelGridScratch scratch;
+  Cloud out;
+  voxelize(in, {}, out, scratch);  // warms the scratch and the output capacity
+  const uint64_t before = g_allocations.load();
+  voxelize(in, {}, out, scratch);
+  EXPECT_EQ(g_allocations.load() - before, 0u);
+  expect_same(out, reference_voxelize(in, 0.4f), 1e-5f);
+}
+
+}  // namespace
+}  // namespace ishot::localizer
