@@ -1,4 +1,5 @@
 # localizer/: from a point cloud with intensity to a pose on the map. Knows nothing of packets,
 # encoders or threads (a caller-owned worker pool is passed in).
 add_subdirectory(features)
+add_subdirectory(places)
 add_subdirectory(match)
