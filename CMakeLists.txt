@@ -45,6 +45,7 @@ endif()
 
 add_subdirectory(platform)
 add_subdirectory(driver)
+add_subdirectory(report)
 add_subdirectory(calib)
 add_subdirectory(config)
 add_subdirectory(sim)

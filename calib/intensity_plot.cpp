@@ -1,7 +1,5 @@
 #include "calib/intensity_plot.hpp"
 
-#include <png.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -10,11 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "report/png.hpp"
+
 namespace ishot::calib {
 
 namespace {
 
-using Rgb = std::array<uint8_t, 3>;
+using Rgb = report::Rgb;
 
 // 3x5 glyphs for '0'..'9' and '.', one row per 3-bit group (bit 2 = left column).
 constexpr std::array<std::array<uint8_t, 5>, 11> kGlyphs{{
@@ -25,12 +25,8 @@ constexpr std::array<std::array<uint8_t, 5>, 11> kGlyphs{{
 
 class Canvas {
  public:
-  Canvas(int w, int h) : w_(w), h_(h), rgb_(static_cast<std::size_t>(w) * h * 3, 255) {}
-  void set(int x, int y, Rgb c) {
-    if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
-    const std::size_t i = (static_cast<std::size_t>(y) * w_ + x) * 3;
-    rgb_[i] = c[0], rgb_[i + 1] = c[1], rgb_[i + 2] = c[2];
-  }
+  Canvas(int w, int h) : image_(w, h, {255, 255, 255}) {}
+  void set(int x, int y, Rgb c) { image_.set(x, y, c); }
   // Thick line; dashed lines skip every other `dash` pixels of length.
   void line(double x0, double y0, double x1, double y1, Rgb c, int thick, int dash, double& run) {
     const double len = std::hypot(x1 - x0, y1 - y0);
@@ -62,36 +58,11 @@ class Canvas {
       x += 4 * scale;
     }
   }
-  [[nodiscard]] const std::vector<uint8_t>& rgb() const { return rgb_; }
+  [[nodiscard]] const report::Image& image() const { return image_; }
 
  private:
-  int w_, h_;
-  std::vector<uint8_t> rgb_;
+  report::Image image_;
 };
-
-// libpng reports errors by longjmp; only trivially destructible locals live in this frame.
-bool write_png(const char* path, int width, int height, const uint8_t* rgb) {
-  std::FILE* file = std::fopen(path, "wb");
-  if (file == nullptr) return false;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png != nullptr ? png_create_info_struct(png) : nullptr;
-  if (png == nullptr || info == nullptr || setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    std::fclose(file);
-    return false;
-  }
-  png_init_io(png, file);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
-               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-               PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  for (int y = 0; y < height; ++y) {
-    png_write_row(png, const_cast<png_bytep>(rgb + static_cast<std::size_t>(y) * width * 3));
-  }
-  png_write_end(png, nullptr);
-  png_destroy_write_struct(&png, &info);
-  return std::fclose(file) == 0;
-}
 
 // Distinct colours around the hue circle (HSV, S = 0.85, V = 0.8).
 Rgb beam_colour(int beam, int beams) {
@@ -163,7 +134,9 @@ void write_intensity_plot_png(const std::filesystem::path& path, const Intensity
     }
   }
   for (int b = 0; b < beams; ++b) curve(lut, b, beam_colour(b, beams), 2, 0);
-  if (!write_png(path.string().c_str(), config.width_px, config.height_px, canvas.rgb().data())) {
+  try {
+    report::write_png(path, canvas.image());
+  } catch (const report::PngError&) {
     throw IntensityPlotError(path.string() + ": cannot write the PNG");
   }
 }

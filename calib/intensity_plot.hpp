@@ -3,7 +3,7 @@
 // raw intensity 0..x_max_raw, y = calibrated intensity 0..1; an optional second table (the
 // simulator's truth) drawn dashed and lighter in the same colour. Axes with tick marks every 10
 // raw / 0.1, tick labels in a built-in 3x5 pixel digit font (no axis titles: x is raw, y is
-// calibrated). RGB PNG through libpng (private to calib). Setup-time: throws IntensityPlotError.
+// calibrated). RGB PNG through report/png. Setup-time: throws IntensityPlotError.
 #include <filesystem>
 #include <stdexcept>
 

@@ -1,7 +1,6 @@
 # sim/: the site simulator. world/ builds a seeded site and casts rays into it; sensor/ turns a
 # scene into the exact bytes a VLP-16 on a spinning mount would send, and writes recordings.
 find_package(Eigen3 REQUIRED NO_MODULE)
-find_package(PNG REQUIRED)
 file(GLOB SIM_WORLD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/world/*.cpp)
 if(NOT SIM_WORLD_SOURCES)
   return()  # nothing to build yet
@@ -9,7 +8,7 @@ endif()
 ishot_library(sim_world
   SOURCES ${SIM_WORLD_SOURCES}
   DEPS ishot::platform Eigen3::Eigen
-  PRIVATE_DEPS PNG::PNG)
+  PRIVATE_DEPS ishot::report)  # render.cpp writes its PNG through report/
 file(GLOB SIM_SENSOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sensor/*.cpp)
 if(NOT SIM_SENSOR_SOURCES)
   return()

@@ -19,6 +19,7 @@ function(ishot_add_tests folder)
 endfunction()
 
 ishot_add_tests(platform DEPS ishot::platform)
+ishot_add_tests(report DEPS ishot::report)
 ishot_add_tests(driver/decode DEPS ishot::driver_decode)
 ishot_add_tests(driver/io DEPS ishot::driver_io)
 ishot_add_tests(tools DEPS ishot::driver_io)

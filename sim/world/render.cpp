@@ -1,47 +1,19 @@
 #include "sim/world/render.hpp"
 
-#include <png.h>
-
 #include <algorithm>
 #include <cmath>
-#include <csetjmp>
-#include <cstdio>
 #include <string>
+
+#include "report/png.hpp"
 
 namespace ishot::sim {
 namespace {
 
-// libpng reports errors by longjmp; this function keeps only trivially destructible locals so the
-// jump skips no destructor. Returns false on any failure.
-bool write_rgb_png(const char* path, uint32_t width, uint32_t height, const uint8_t* rgb) {
-  std::FILE* file = std::fopen(path, "wb");
-  if (file == nullptr) return false;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png != nullptr ? png_create_info_struct(png) : nullptr;
-  if (png == nullptr || info == nullptr || setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    std::fclose(file);
-    return false;
-  }
-  png_init_io(png, file);
-  png_set_IHDR(png, info, width, height, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  for (uint32_t y = 0; y < height; ++y)
-    png_write_row(png, const_cast<png_bytep>(rgb + static_cast<std::size_t>(y) * width * 3));
-  png_write_end(png, nullptr);
-  png_destroy_write_struct(&png, &info);
-  return std::fclose(file) == 0;
-}
-
 class Canvas {
  public:
   Canvas(int w, int h, double mpp, double size_y)
-      : w_(w), h_(h), mpp_(mpp), size_y_(size_y), rgb_(static_cast<std::size_t>(w) * h * 3, 0) {}
-  void set(int x, int y, const std::array<uint8_t, 3>& c) {
-    if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
-    std::copy(c.begin(), c.end(), rgb_.begin() + (static_cast<std::ptrdiff_t>(y) * w_ + x) * 3);
-  }
+      : image_(w, h, {0, 0, 0}), mpp_(mpp), size_y_(size_y) {}
+  void set(int x, int y, const std::array<uint8_t, 3>& c) { image_.set(x, y, c); }
   // World (x, y) to pixel coordinates, north up.
   [[nodiscard]] Eigen::Vector2d to_px(const Eigen::Vector2d& p) const {
     return {p.x() / mpp_, (size_y_ - p.y()) / mpp_};
@@ -60,12 +32,11 @@ class Canvas {
     for (int k = 0; k <= steps; ++k)
       disc(a + (b - a) * (static_cast<double>(k) / steps), 0.5 * width, rgb);
   }
-  [[nodiscard]] const uint8_t* data() const { return rgb_.data(); }
+  [[nodiscard]] const report::Image& image() const { return image_; }
 
  private:
-  int w_, h_;
+  report::Image image_;
   double mpp_, size_y_;
-  std::vector<uint8_t> rgb_;
 };
 
 }  // namespace
@@ -78,6 +49,10 @@ void render_top_down_png(const World& world, const std::filesystem::path& path,
   const WorldConfig& c = world.config();
   const int w = static_cast<int>(std::ceil(c.size_x_m / metres_per_pixel));
   const int h = static_cast<int>(std::ceil(c.size_y_m / metres_per_pixel));
+  if (w > report::Image::kMaxSidePx || h > report::Image::kMaxSidePx)
+    throw RenderError("render_top_down_png: " + std::to_string(w) + " x " + std::to_string(h) +
+                      " px is too large (at most " + std::to_string(report::Image::kMaxSidePx) +
+                      " a side); raise metres_per_pixel");
   Canvas canvas(w, h, metres_per_pixel, c.size_y_m);
   std::array<SurfaceHit, 1> hit;
   const double z0 = world.max_height_m() + 5.0;
@@ -105,9 +80,11 @@ void render_top_down_png(const World& world, const std::filesystem::path& path,
       canvas.line(canvas.to_px(poly.xy_m[k - 1]), canvas.to_px(poly.xy_m[k]), poly.width_px,
                   poly.rgb);
   for (const auto& m : overlays.markers) canvas.disc(canvas.to_px(m.xy_m), m.radius_px, m.rgb);
-  if (!write_rgb_png(path.string().c_str(), static_cast<uint32_t>(w), static_cast<uint32_t>(h),
-                     canvas.data()))
+  try {
+    report::write_png(path, canvas.image());
+  } catch (const report::PngError&) {
     throw RenderError("render_top_down_png: cannot write " + path.string());
+  }
 }
 
 }  // namespace ishot::sim
