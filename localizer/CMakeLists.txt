@@ -3,3 +3,4 @@
 add_subdirectory(features)
 add_subdirectory(places)
 add_subdirectory(match)
+add_subdirectory(eval)
