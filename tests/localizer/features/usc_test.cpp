@@ -1,0 +1,351 @@
+#include "localizer/features/usc.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <numbers>
+#include <random>
+#include <tuple>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include "localizer/features/reference_frame.hpp"
+#include "platform/thread.hpp"
+#include "tests/support/shared_data.hpp"
+
+namespace ishot::localizer {
+namespace {
+
+// Scene, pose and KITTI helpers: the same as in shot_test.cpp (each test file is its own
+// executable; a shared test header would be the next step). USC ignores the normals.
+constexpr double kPi = std::numbers::pi;
+
+struct Scene {
+  Cloud cloud;
+  Normals normals;
+};
+
+void add(Scene& s, const Eigen::Vector3f& p, const Eigen::Vector3f& n, float intensity) {
+  s.cloud.push_back(p.x(), p.y(), p.z(), intensity);
+  const Eigen::Vector3f u = n.normalized();
+  s.normals.nx.push_back(u.x());
+  s.normals.ny.push_back(u.y());
+  s.normals.nz.push_back(u.z());
+  s.normals.curvature.push_back(0.0f);
+  s.normals.valid.push_back(1);
+}
+
+// Wavy ground, a wall and a ball, jittered samples about 0.35 m apart, analytic normals. The
+// intensity is a smooth pattern in raw-byte units (0..255) so that ISHOT tests can reuse it.
+Scene synthetic_scene(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> jitter(-0.12f, 0.12f);
+  Scene s;
+  for (float x = -12.0f; x <= 12.0f; x += 0.35f) {
+    for (float y = -12.0f; y <= 12.0f; y += 0.35f) {
+      const float px = x + jitter(rng), py = y + jitter(rng);
+      const float z = 0.5f * std::sin(0.7f * px) + 0.3f * std::cos(0.5f * py) + 0.02f * px * py;
+      const float dzdx = 0.35f * std::cos(0.7f * px) + 0.02f * py;
+      const float dzdy = -0.15f * std::sin(0.5f * py) + 0.02f * px;
+      add(s, {px, py, z}, {-dzdx, -dzdy, 1.0f}, 40.0f + 30.0f * std::sin(0.3f * px + 0.2f * py));
+    }
+  }
+  for (float y = -12.0f; y <= 12.0f; y += 0.35f) {
+    for (float z = 0.5f; z <= 4.0f; z += 0.35f) {
+      add(s, {4.0f + 0.02f * y, y + jitter(rng), z + jitter(rng)}, {-1.0f, 0.02f, 0.0f},
+          y > 0 ? 90.0f : 20.0f);
+    }
+  }
+  const Eigen::Vector3f centre(-3.0f, 2.0f, 1.8f);
+  for (int i = 0; i < 300; ++i) {  // Fibonacci sphere, radius 1.5 m
+    const float t = (static_cast<float>(i) + 0.5f) / 300.0f;
+    const float inc = std::acos(1.0f - 2.0f * t);
+    const float az = static_cast<float>(i) * 2.39996323f;
+    const Eigen::Vector3f n(std::sin(inc) * std::cos(az), std::sin(inc) * std::sin(az),
+                            std::cos(inc));
+    add(s, centre + 1.5f * n, n, 120.0f);
+  }
+  return s;
+}
+
+Scene transformed(const Scene& in, const Eigen::Isometry3f& T) {
+  Scene out;
+  for (std::size_t i = 0; i < in.cloud.size(); ++i) {
+    add(out, T * in.cloud.point(i), T.linear() * in.normals.normal(i), in.cloud.intensity[i]);
+  }
+  return out;
+}
+
+Eigen::Isometry3f random_pose(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  Eigen::Quaternionf q(g(rng), g(rng), g(rng), g(rng));
+  q.normalize();
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.linear() = q.toRotationMatrix();
+  T.translation() = Eigen::Vector3f(g(rng), g(rng), g(rng)) * 30.0f;
+  return T;
+}
+
+// Keypoints in the middle of the scene whose frames are well conditioned (relative eigenvalue gaps
+// above 5 %), so that float noise cannot turn the axes.
+Keypoints well_conditioned_keypoints(const Scene& s, std::size_t want) {
+  const NeighborSearch search(s.cloud);
+  Keypoints out;
+  for (uint32_t i = 0; i < s.cloud.size() && out.size() < want; i += 97) {
+    const Eigen::Vector3f p = s.cloud.point(i);
+    if (std::abs(p.x()) > 5.0f || std::abs(p.y()) > 5.0f) continue;
+    ReferenceFrame frame;
+    if (compute_reference_frame(search, p, {}, frame) != FeatureStatus::kOk) continue;
+    const Eigen::Vector3f l = frame.eigenvalues;
+    if ((l[0] - l[1]) > 0.05f * l[0] && (l[1] - l[2]) > 0.05f * l[0]) out.push_back(i);
+  }
+  return out;
+}
+
+struct PoolHolder {
+  platform::ThreadFactory factory;
+  platform::WorkerPool pool;
+  explicit PoolHolder(int workers) : pool(factory, {.workers = workers, .name = "shot-test"}) {}
+};
+
+double row_norm(std::span<const float> row) {
+  double n2 = 0;
+  for (const float v : row) n2 += static_cast<double>(v) * v;
+  return std::sqrt(n2);
+}
+
+// ---- A real scan: KITTI 00, frame 0, cropped to 30 m, 0.4 m voxels, PCA normals. ----
+
+Cloud load_kitti_voxels(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
+  std::vector<float> raw(static_cast<std::size_t>(in.tellg()) / sizeof(float));
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size() * 4));
+  std::map<std::tuple<int, int, int>, std::array<double, 5>> voxels;  // sums x y z i, count
+  for (std::size_t i = 0; i + 4 <= raw.size(); i += 4) {
+    const float x = raw[i], y = raw[i + 1], z = raw[i + 2];
+    if (x * x + y * y + z * z > 30.0f * 30.0f) continue;
+    auto& v =
+        voxels[{static_cast<int>(std::floor(x / 0.4f)), static_cast<int>(std::floor(y / 0.4f)),
+                static_cast<int>(std::floor(z / 0.4f))}];
+    v[0] += x, v[1] += y, v[2] += z, v[3] += raw[i + 3], v[4] += 1;
+  }
+  Cloud c;
+  for (const auto& [key, v] : voxels) {
+    c.push_back(static_cast<float>(v[0] / v[4]), static_cast<float>(v[1] / v[4]),
+                static_cast<float>(v[2] / v[4]), static_cast<float>(v[3] / v[4]));
+  }
+  return c;
+}
+
+std::vector<double> unit(std::vector<double> h) {
+  double n2 = 0;
+  for (const double v : h) n2 += v * v;
+  for (double& v : h) v /= std::sqrt(n2);
+  return h;
+}
+
+struct Reference {
+  std::vector<double> hist = std::vector<double>(kUscDims, 0.0);
+  double inverse_density_sum = 0.0;  // sum over counted points of 1 / rho
+  std::array<double, kUscDims> cbrt_volume{};
+};
+
+// USC from Tombari et al. 2010 / Frome et al. 2004 by brute force in double: bin edges listed
+// explicitly and searched linearly, densities by scanning the whole cloud.
+Reference reference_usc(const Cloud& c, uint32_t keypoint, const UscConfig& config,
+                        const Eigen::Matrix3f& axes) {
+  Reference ref;
+  const double R = config.radius_m, r_min = config.min_radius_m;
+  std::array<double, kUscRadialBins + 1> radial{};
+  for (int j = 0; j <= kUscRadialBins; ++j) {
+    radial[j] = r_min * std::pow(R / r_min, static_cast<double>(j) / kUscRadialBins);
+  }
+  for (int a = 0; a < kUscAzimuthBins; ++a) {
+    for (int e = 0; e < kUscElevationBins; ++e) {
+      for (int r = 0; r < kUscRadialBins; ++r) {
+        const double t0 = kPi * e / kUscElevationBins, t1 = kPi * (e + 1) / kUscElevationBins;
+        const double volume = (std::pow(radial[r + 1], 3) - std::pow(radial[r], 3)) / 3.0 *
+                              (std::cos(t0) - std::cos(t1)) * (2 * kPi / kUscAzimuthBins);
+        ref.cbrt_volume[(a * kUscElevationBins + e) * kUscRadialBins + r] = std::cbrt(volume);
+      }
+    }
+  }
+  const Eigen::Vector3d o = c.point(keypoint).cast<double>();
+  const Eigen::Matrix3d A = axes.cast<double>();
+  for (uint32_t j = 0; j < c.size(); ++j) {
+    const Eigen::Vector3d v = c.point(j).cast<double>() - o;
+    const double d = v.norm();
+    if (d >= R || d == 0.0) continue;
+    const Eigen::Vector3d l = A * v;
+    double phi = std::atan2(l.y(), l.x());
+    if (phi < 0) phi += 2 * kPi;
+    const double theta = std::acos(std::clamp(l.z() / d, -1.0, 1.0));
+    const int a =
+        std::min(static_cast<int>(phi / (2 * kPi / kUscAzimuthBins)), kUscAzimuthBins - 1);
+    const int e =
+        std::min(static_cast<int>(theta / (kPi / kUscElevationBins)), kUscElevationBins - 1);
+    int r = 0;
+    while (r + 1 < kUscRadialBins && d >= radial[r + 1]) ++r;
+    int rho = 0;
+    for (uint32_t k = 0; k < c.size(); ++k) {
+      if ((c.point(k) - c.point(j)).squaredNorm() <
+          config.density_radius_m * config.density_radius_m) {
+        ++rho;
+      }
+    }
+    const int bin = (a * kUscElevationBins + e) * kUscRadialBins + r;
+    ref.hist[bin] += 1.0 / (rho * ref.cbrt_volume[bin]);
+    ref.inverse_density_sum += 1.0 / rho;
+  }
+  return ref;
+}
+
+class UscTest : public ::testing::Test {
+ protected:
+  Scene scene = synthetic_scene(5);
+  PoolHolder one{1};
+  Keypoints keypoints = well_conditioned_keypoints(scene, 10);
+};
+
+TEST_F(UscTest, EqualsBruteForceReference) {
+  ASSERT_GE(keypoints.size(), 6u);
+  const NeighborSearch search(scene.cloud);
+  const Keypoints some(keypoints.begin(), keypoints.begin() + 4);
+  UscConfig raw;
+  raw.unit_norm = false;
+  DescriptorBlock out, unnormalised;
+  compute_usc(scene.cloud, search, some, {}, one.pool, out);
+  compute_usc(scene.cloud, search, some, raw, one.pool, unnormalised);
+  for (std::size_t k = 0; k < some.size(); ++k) {
+    ASSERT_EQ(out.status(k), FeatureStatus::kOk);
+    ReferenceFrame frame;
+    ASSERT_EQ(compute_reference_frame(search, scene.cloud.point(some[k]), {}, frame),
+              FeatureStatus::kOk);
+    const Reference ref = reference_usc(scene.cloud, some[k], {}, frame.axes);
+    const std::vector<double> expected = unit(ref.hist);
+    for (int i = 0; i < kUscDims; ++i) {
+      ASSERT_NEAR(out.row(k)[i], expected[i], 1e-5) << "keypoint " << k << " bin " << i;
+      ASSERT_NEAR(unnormalised.row(k)[i], ref.hist[i], 1e-5 * (1 + ref.hist[i]));
+    }
+    // Each counted point's vote times its bin's cbrt(V) is 1 / rho: the votes add up.
+    double mass = 0;
+    for (int i = 0; i < kUscDims; ++i) mass += unnormalised.row(k)[i] * ref.cbrt_volume[i];
+    EXPECT_NEAR(mass, ref.inverse_density_sum, 1e-4 * ref.inverse_density_sum);
+    EXPECT_NEAR(row_norm(out.row(k)), 1.0, 1e-5);
+  }
+}
+
+TEST_F(UscTest, InvariantUnderRotationAndTranslation) {
+  // USC has hard bins: float noise in the moved cloud (about 1e-5 rad in the frame at these
+  // eigenvalue gaps) moves a point lying that close to one of the 37 bin edges into the next bin.
+  // That happens for about one point in 5000, so rows must agree to 1e-4 except for at most two
+  // moved votes (4 bins), and most rows must agree everywhere.
+  const NeighborSearch search(scene.cloud);
+  DescriptorBlock base;
+  compute_usc(scene.cloud, search, keypoints, {}, one.pool, base);
+  int identical = 0, total = 0;
+  for (unsigned seed = 7; seed <= 9; ++seed) {
+    const Scene moved = transformed(scene, random_pose(seed));
+    const NeighborSearch moved_search(moved.cloud);
+    DescriptorBlock out;
+    compute_usc(moved.cloud, moved_search, keypoints, {}, one.pool, out);
+    for (std::size_t k = 0; k < keypoints.size(); ++k) {
+      ASSERT_EQ(out.status(k), FeatureStatus::kOk);
+      int differing = 0;
+      for (int i = 0; i < kUscDims; ++i) {
+        differing += std::abs(out.row(k)[i] - base.row(k)[i]) > 1e-4f ? 1 : 0;
+      }
+      EXPECT_LE(differing, 4) << "seed " << seed << " keypoint " << k;
+      identical += differing == 0 ? 1 : 0;
+      ++total;
+    }
+  }
+  EXPECT_GE(identical, total * 2 / 3);
+}
+
+TEST_F(UscTest, DeterministicAcrossWorkerCounts) {
+  const NeighborSearch search(scene.cloud);
+  Keypoints many;
+  for (uint32_t i = 0; i < scene.cloud.size(); i += 83) many.push_back(i);
+  DescriptorBlock a, b;
+  compute_usc(scene.cloud, search, many, {}, one.pool, a);
+  PoolHolder three(3);
+  compute_usc(scene.cloud, search, many, {}, three.pool, b);
+  for (std::size_t k = 0; k < a.rows(); ++k) ASSERT_EQ(a.status(k), b.status(k));
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.rows() * kUscDims * sizeof(float)), 0);
+}
+
+TEST_F(UscTest, DegenerateInputsGiveStatusesNotNaN) {
+  Cloud line, few, grid;
+  for (int i = -10; i <= 10; ++i) line.push_back(0.3f * static_cast<float>(i), 0, 0, 0);
+  for (int i = 0; i < 3; ++i) few.push_back(static_cast<float>(i), 0, 0, 0);
+  for (int i = -5; i <= 5; ++i) {
+    for (int j = -5; j <= 5; ++j) {
+      grid.push_back(0.4f * static_cast<float>(i), 0.4f * static_cast<float>(j), 0, 0);
+    }
+  }
+  const std::tuple<const Cloud*, uint32_t, FeatureStatus> cases[] = {
+      {&line, 10, FeatureStatus::kDegenerateFrame},
+      {&grid, 60, FeatureStatus::kDegenerateFrame},
+      {&few, 0, FeatureStatus::kTooFewNeighbors},
+  };
+  for (const auto& [c, keypoint, status] : cases) {
+    const NeighborSearch search(*c);
+    DescriptorBlock out;
+    compute_usc(*c, search, {keypoint}, {}, one.pool, out);
+    EXPECT_EQ(out.status(0), status);
+    for (const float v : out.row(0)) ASSERT_EQ(v, 0.0f);
+  }
+  const NeighborSearch search(scene.cloud);
+  DescriptorBlock out;
+  UscConfig bad;
+  bad.min_radius_m = 8.0f;
+  EXPECT_THROW(compute_usc(scene.cloud, search, {0}, bad, one.pool, out), std::invalid_argument);
+  EXPECT_THROW(compute_usc(scene.cloud, search, {static_cast<uint32_t>(scene.cloud.size())}, {},
+                           one.pool, out),
+               std::invalid_argument);
+  compute_usc(scene.cloud, search, {}, {}, one.pool, out);
+  EXPECT_EQ(out.rows(), 0u);
+}
+
+TEST(UscKitti, RealScanGivesUnitRows) {
+  ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
+  const Cloud cloud = load_kitti_voxels(file);
+  ASSERT_GT(cloud.size(), 5000u);
+  const NeighborSearch search(cloud);
+  Keypoints keypoints;
+  for (uint32_t i = 0; i < cloud.size() && keypoints.size() < 48; i += 97) {
+    if (cloud.point(i).norm() < 20.0f) keypoints.push_back(i);
+  }
+  ASSERT_GE(keypoints.size(), 30u);
+  for (const int workers : {1, 2}) {
+    PoolHolder holder(workers);
+    DescriptorBlock out;
+    const auto start = std::chrono::steady_clock::now();
+    compute_usc(cloud, search, keypoints, {}, holder.pool, out);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    std::cout << "USC KITTI: " << cloud.size() << " voxels, " << keypoints.size() << " keypoints, "
+              << workers << " worker(s): " << ms / static_cast<double>(keypoints.size())
+              << " ms per keypoint\n";
+    EXPECT_GE(out.count_ok(), keypoints.size() * 9 / 10);
+    for (std::size_t k = 0; k < out.rows(); ++k) {
+      if (out.status(k) == FeatureStatus::kOk) {
+        EXPECT_NEAR(row_norm(out.row(k)), 1.0, 1e-5);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace ishot::localizer
