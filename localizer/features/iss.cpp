@@ -41,7 +41,9 @@ float salient_l3(const Cloud& cloud, const NeighborSearch& search, const IssConf
     scatter.noalias() += (w * d) * d.transpose();
     weight_sum += w;
   }
-  scatter /= weight_sum;
+  // Zhong eq. 2 divides by the weight sum; unweighted, we keep PCL's plain sum (its NMS compares
+  // those l3, which grow with the neighbour count).
+  if (!weight.empty()) scatter /= weight_sum;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eig(scatter, Eigen::EigenvaluesOnly);
   if (eig.info() != Eigen::Success) return 0.0f;
   const float l3 = eig.eigenvalues()(0), l2 = eig.eigenvalues()(1), l1 = eig.eigenvalues()(2);

@@ -9,11 +9,13 @@
 // Boundary point (as in PCL's BoundaryEstimation): its neighbours within border_radius_m,
 // projected on the tangent plane of its normal, leave an angular gap > border_angle_rad.
 //
-// Defaults on 0.4 m voxels: non-max 1.6 m and border 1.2 m (see docs/features-geometry.md).
-// Differences from PCL's ISSKeypoint3D: PCL does not weight (density_radius_m = 0 here gives
-// the same matrix); PCL keeps both points of an l3 tie; PCL treats a point with too few border
-// neighbours as interior and we as boundary, and a point without a valid normal is never a
-// keypoint here.
+// Ours, not Zhong's: a flatness floor l3 >= min_l3_over_l1 * l1 drops patches that are planar
+// to within sensor noise (on KITTI it removes ground keypoints and almost no others).
+// Defaults on 0.4 m voxels: non-max 1.2 m, border 1.2 m (why: docs/features-geometry.md).
+// Differences from PCL's ISSKeypoint3D: PCL neither weights nor divides (density_radius_m = 0
+// here gives PCL's plain sum) and has no floor (min_l3_over_l1 = 0); PCL keeps both points of an
+// l3 tie; PCL treats a point with too few border neighbours as interior, we as boundary; a point
+// without a valid normal is never a keypoint here.
 //
 // Output: sorted indices, identical for any pool size. Allocates `out` and O(cloud size) scratch
 // per call. `search` must index `cloud`; `normals` must be parallel to it when border_radius_m

@@ -144,8 +144,8 @@ Keypoints reference_iss(const Cloud& c, const Normals& normals, const IssConfig&
     }
     return out;
   };
-  std::vector<double> weight(n);
-  for (std::size_t i = 0; i < n; ++i)
+  std::vector<double> weight(n, 1.0);
+  for (std::size_t i = 0; i < n && cfg.density_radius_m > 0; ++i)
     weight[i] = 1.0 / static_cast<double>(within(i, cfg.density_radius_m).size());
   std::vector<double> l3(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -158,7 +158,9 @@ Keypoints reference_iss(const Cloud& c, const Normals& normals, const IssConfig&
       s += weight[j] * d * d.transpose();
       ws += weight[j];
     }
-    const Eigen::Vector3d e = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(s / ws).eigenvalues();
+    const Eigen::Vector3d e = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
+                                  cfg.density_radius_m > 0 ? Eigen::Matrix3d(s / ws) : s)
+                                  .eigenvalues();
     if (!(e(1) / e(2) < cfg.gamma_21 && e(0) / e(1) < cfg.gamma_32 &&
           e(0) >= cfg.min_l3_over_l1 * e(2))) {
       continue;
@@ -216,13 +218,16 @@ TEST(DetectIss, MatchesABruteForceReference) {
   Normals normals;
   estimate_normals(cloud, search, Eigen::Vector3f(0, 0, 20), {}, pool, normals);
   for (const float floor : {0.0f, 0.01f}) {
-    IssConfig config;
-    config.min_l3_over_l1 = floor;
-    Keypoints ours;
-    detect_iss(cloud, search, normals, config, pool, ours);
-    const Keypoints ref = reference_iss(cloud, normals, config);
-    EXPECT_GE(ref.size(), 10u);
-    EXPECT_EQ(ours, ref) << "floor " << floor;
+    for (const float density : {0.0f, 1.0f}) {
+      IssConfig config;
+      config.min_l3_over_l1 = floor;
+      config.density_radius_m = density;
+      Keypoints ours;
+      detect_iss(cloud, search, normals, config, pool, ours);
+      const Keypoints ref = reference_iss(cloud, normals, config);
+      EXPECT_GE(ref.size(), 5u);
+      EXPECT_EQ(ours, ref) << "floor " << floor << " density radius " << density;
+    }
   }
 }
 
