@@ -364,7 +364,7 @@ TEST(IshotKitti, RealScanGivesUnitRows) {
     std::cout << "ISHOT KITTI: " << cloud.size() << " voxels, " << keypoints.size()
               << " keypoints, " << workers
               << " worker(s): " << ms / static_cast<double>(keypoints.size())
-              << " ms per keypoint\n";
+              << " ms per keypoint, " << out.count_ok() << " ok\n";
     EXPECT_GE(out.count_ok(), keypoints.size() * 9 / 10);
     for (std::size_t k = 0; k < out.rows(); ++k) {
       if (out.status(k) == FeatureStatus::kOk) {

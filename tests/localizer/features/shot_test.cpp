@@ -18,6 +18,7 @@
 
 #include "localizer/features/reference_frame.hpp"
 #include "platform/thread.hpp"
+#include "tests/support/counting_allocator.hpp"
 #include "tests/support/shared_data.hpp"
 
 namespace ishot::localizer {
@@ -362,6 +363,29 @@ TEST_F(ShotTest, SetupErrorsThrow) {
                std::invalid_argument);
 }
 
+TEST_F(ShotTest, AllocatesPerCallNotPerKeypoint) {
+  const NeighborSearch search(scene.cloud);
+  Keypoints few, many;
+  for (uint32_t i = 0; i < scene.cloud.size(); i += 997) few.push_back(i);
+  for (uint32_t i = 0; i < scene.cloud.size(); i += 97) many.push_back(i);
+  ASSERT_GT(many.size(), 5 * few.size());
+  DescriptorBlock out(many.size(), kIshotDims);  // capacity for every call below
+  const auto allocations = [&](const Keypoints& k, bool ishot) {
+    const uint64_t before = g_allocations.load();
+    if (ishot) {
+      compute_ishot(scene.cloud, scene.normals, search, k, {}, one.pool, out);
+    } else {
+      compute_shot(scene.cloud, scene.normals, search, k, {}, one.pool, out);
+    }
+    return g_allocations.load() - before;
+  };
+  for (const bool ishot : {false, true}) {
+    const uint64_t a = allocations(few, ishot);
+    EXPECT_EQ(allocations(many, ishot), a) << (ishot ? "ISHOT" : "SHOT");
+    EXPECT_LE(a, 8u);  // the per-worker scratch and its holder
+  }
+}
+
 // ---- A real scan: KITTI 00, frame 0, cropped to 30 m, 0.4 m voxels, PCA normals. ----
 
 Cloud load_kitti_voxels(const std::filesystem::path& file) {
@@ -420,6 +444,11 @@ TEST(ShotKitti, RealScanGivesUnitRows) {
     if (cloud.point(i).norm() < 20.0f) keypoints.push_back(i);
   }
   ASSERT_GE(keypoints.size(), 30u);
+  std::vector<Neighbor> support;
+  std::size_t support_total = 0;
+  for (const uint32_t k : keypoints) support_total += search.radius(cloud.point(k), 7.0f, support);
+  std::cout << "SHOT KITTI: mean support at 7 m: " << support_total / keypoints.size()
+            << " points\n";
   for (const int workers : {1, 2}) {
     PoolHolder holder(workers);
     DescriptorBlock out;
@@ -429,7 +458,7 @@ TEST(ShotKitti, RealScanGivesUnitRows) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     std::cout << "SHOT KITTI: " << cloud.size() << " voxels, " << keypoints.size() << " keypoints, "
               << workers << " worker(s): " << ms / static_cast<double>(keypoints.size())
-              << " ms per keypoint\n";
+              << " ms per keypoint, " << out.count_ok() << " ok\n";
     EXPECT_GE(out.count_ok(), keypoints.size() * 9 / 10);
     for (std::size_t k = 0; k < out.rows(); ++k) {
       if (out.status(k) == FeatureStatus::kOk) {

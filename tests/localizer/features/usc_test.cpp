@@ -19,6 +19,7 @@
 
 #include "localizer/features/reference_frame.hpp"
 #include "platform/thread.hpp"
+#include "tests/support/counting_allocator.hpp"
 #include "tests/support/shared_data.hpp"
 
 namespace ishot::localizer {
@@ -318,6 +319,22 @@ TEST_F(UscTest, DegenerateInputsGiveStatusesNotNaN) {
   EXPECT_EQ(out.rows(), 0u);
 }
 
+TEST_F(UscTest, AllocatesPerCallNotPerKeypoint) {
+  const NeighborSearch search(scene.cloud);
+  Keypoints few, many;
+  for (uint32_t i = 0; i < scene.cloud.size(); i += 997) few.push_back(i);
+  for (uint32_t i = 0; i < scene.cloud.size(); i += 97) many.push_back(i);
+  DescriptorBlock out(many.size(), kUscDims);
+  const auto allocations = [&](const Keypoints& k) {
+    const uint64_t before = g_allocations.load();
+    compute_usc(scene.cloud, search, k, {}, one.pool, out);
+    return g_allocations.load() - before;
+  };
+  const uint64_t a = allocations(few);
+  EXPECT_EQ(allocations(many), a);
+  EXPECT_LE(a, 8u);  // worker scratch, its holder and the density cache
+}
+
 TEST(UscKitti, RealScanGivesUnitRows) {
   ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
   const Cloud cloud = load_kitti_voxels(file);
@@ -337,7 +354,7 @@ TEST(UscKitti, RealScanGivesUnitRows) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     std::cout << "USC KITTI: " << cloud.size() << " voxels, " << keypoints.size() << " keypoints, "
               << workers << " worker(s): " << ms / static_cast<double>(keypoints.size())
-              << " ms per keypoint\n";
+              << " ms per keypoint, " << out.count_ok() << " ok\n";
     EXPECT_GE(out.count_ok(), keypoints.size() * 9 / 10);
     for (std::size_t k = 0; k < out.rows(); ++k) {
       if (out.status(k) == FeatureStatus::kOk) {
