@@ -1,9 +1,10 @@
 #include "localizer/places/place_cut.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <limits>
 #include <string>
-#include <unordered_map>
 #include <utility>
 
 namespace ishot::localizer {
@@ -19,10 +20,75 @@ struct VoxelSums {
   uint32_t count = 0;
 };
 
+// Open addressing with linear probing: one flat array of keys and one of slots, no node per
+// voxel (std::unordered_map costs an allocation and ~40 bytes per voxel). Packed keys use 63
+// bits, so all ones marks an empty cell.
+class VoxelIndex {
+ public:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};
+
+  // The slot of `key`, or `next_slot` after inserting it (then *inserted = true).
+  uint32_t find_or_insert(uint64_t key, uint32_t next_slot, bool* inserted) {
+    if (2 * (size_ + 1) > keys_.size()) grow();
+    std::size_t cell = home(key);
+    while (keys_[cell] != kEmpty) {
+      if (keys_[cell] == key) {
+        *inserted = false;
+        return slots_[cell];
+      }
+      cell = (cell + 1) & (keys_.size() - 1);
+    }
+    keys_[cell] = key;
+    slots_[cell] = next_slot;
+    ++size_;
+    *inserted = true;
+    return next_slot;
+  }
+  // (key, slot) of every voxel, in no particular order.
+  template <class Fn>
+  void for_each(Fn&& fn) const {
+    for (std::size_t c = 0; c < keys_.size(); ++c) {
+      if (keys_[c] != kEmpty) fn(keys_[c], slots_[c]);
+    }
+  }
+  [[nodiscard]] std::size_t size() const noexcept { return size_; }
+  void release() {
+    std::vector<uint64_t>().swap(keys_);
+    std::vector<uint32_t>().swap(slots_);
+    size_ = 0;
+  }
+
+ private:
+  [[nodiscard]] std::size_t home(uint64_t key) const noexcept {
+    // Fibonacci hashing: the top bits of key * 2^64 / phi.
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_);
+  }
+  void grow() {
+    const std::size_t cells = keys_.empty() ? 1024 : 2 * keys_.size();
+    std::vector<uint64_t> old_keys(cells, kEmpty);
+    std::vector<uint32_t> old_slots(cells);
+    old_keys.swap(keys_);  // keys_ is now the larger, empty table
+    old_slots.swap(slots_);
+    shift_ = 64 - std::countr_zero(cells);
+    for (std::size_t c = 0; c < old_keys.size(); ++c) {
+      if (old_keys[c] == kEmpty) continue;
+      std::size_t cell = home(old_keys[c]);
+      while (keys_[cell] != kEmpty) cell = (cell + 1) & (cells - 1);
+      keys_[cell] = old_keys[c];
+      slots_[cell] = old_slots[c];
+    }
+  }
+
+  std::vector<uint64_t> keys_;  // power-of-two size, load <= 1/2
+  std::vector<uint32_t> slots_;
+  std::size_t size_ = 0;
+  int shift_ = 64;
+};
+
 struct OpenPlace {
   Place place;  // id, centre and pose from the start; cloud filled when compacted
   bool compacted = false;
-  std::unordered_map<uint64_t, uint32_t> slot_of_key;
+  VoxelIndex index;
   std::vector<VoxelSums> sums;
 };
 
@@ -36,8 +102,9 @@ Eigen::Isometry3d interpolate(const StampedPose& a, const StampedPose& b, double
 }
 
 void compact(OpenPlace& open) {
-  std::vector<std::pair<uint64_t, uint32_t>> order(open.slot_of_key.begin(),
-                                                   open.slot_of_key.end());
+  std::vector<std::pair<uint64_t, uint32_t>> order;
+  order.reserve(open.index.size());
+  open.index.for_each([&order](uint64_t key, uint32_t slot) { order.emplace_back(key, slot); });
   // Sorted by packed key = by (ix, iy, iz): the output order does not depend on hashing or on
   // the order in which voxels were first seen.
   std::sort(order.begin(), order.end());
@@ -53,7 +120,7 @@ void compact(OpenPlace& open) {
     place.cloud.intensity[i] = static_cast<float>(s.raw / n);
     place.intensity_calibrated[i] = static_cast<float>(s.calibrated / n);
   }
-  std::unordered_map<uint64_t, uint32_t>().swap(open.slot_of_key);
+  open.index.release();
   std::vector<VoxelSums>().swap(open.sums);
   open.compacted = true;
 }
@@ -179,10 +246,11 @@ void PlaceCutter::add(const PointChunk& chunk) {
     }
     for (; k < s.places.size() && s.center_t_ns[k] <= t + c.half_window_ns; ++k) {
       OpenPlace& open = s.places[k];
-      const auto [it, inserted] =
-          open.slot_of_key.try_emplace(key, static_cast<uint32_t>(open.sums.size()));
+      bool inserted = false;
+      const uint32_t slot =
+          open.index.find_or_insert(key, static_cast<uint32_t>(open.sums.size()), &inserted);
       if (inserted) open.sums.emplace_back();
-      VoxelSums& v = open.sums[it->second];
+      VoxelSums& v = open.sums[slot];
       v.x += p.x();
       v.y += p.y();
       v.z += p.z();

@@ -4,10 +4,10 @@
 // within +-half_window_ns of its centre's time, voxelised with position and intensity averaged.
 // Places overlap (spacing << sensor range), so one point joins several places, once each.
 //
-// Memory: never the raw points. Each open place holds a sparse voxel map of sums (about 100 bytes
-// per occupied voxel: key, 3 double offsets, 2 double intensities, count, hash node); a place is
-// compacted to its Place (24 bytes per voxel) by flush_until()/finish(). Peak memory = open
-// places x their voxels + compacted places; with the defaults a point's time lies in
+// Memory: never the raw points. Each open place holds a sparse voxel map of sums: 48 bytes per
+// occupied voxel (five double sums and a count) plus 24-48 bytes of flat hash (key and slot, load
+// <= 1/2); flush_until()/finish() compact a place to its Place (24 bytes per voxel). Peak memory =
+// open places x their voxels + compacted places; with the defaults a point's time lies in
 // 2 * half_window / (spacing / speed) = 6 places at 3 m/s.
 // Not thread-safe; add() allocates only while voxel maps grow.
 #include <cstddef>

@@ -1,9 +1,13 @@
 #include "localizer/places/place_cut.hpp"
 
+#include "localizer/features/voxel_grid.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <random>
@@ -185,6 +189,19 @@ TEST(PlaceCut, EqualsThePlainDefinitionForAnyChunking) {
   }
 }
 
+TEST(PlaceCut, PlacesKeepTheirVoxelsWhenVoxelisedAgain) {
+  // Same world-aligned grid as voxelize(): the feature pipeline's voxelisation of a place is the
+  // identity (each centroid lies inside its own leaf).
+  const auto poses = straight_drive(10.0, 3.0);
+  const Points pts = drive_points(10.0, 3.0, 20000, 4);
+  const auto places = cut(poses, PlaceCutConfig{}, pts, 4096);
+  for (const Place& place : places) {
+    Cloud again;
+    voxelize(place.cloud, VoxelGridConfig{}, again);
+    EXPECT_EQ(again.size(), place.cloud.size());
+  }
+}
+
 TEST(PlaceCut, OnePointPerPlaceOnceEvenWhenRepeatedInOneVoxel) {
   const auto poses = straight_drive(10.0, 3.0);  // centres at t = 0, 5/3, ..., 25/3 s
   PlaceCutConfig config;
@@ -259,6 +276,35 @@ TEST(PlaceCut, FlushCompactsClosedPlacesAndCountsLatePoints) {
     EXPECT_EQ(flushed[k].cloud.x, plain[k].cloud.x);
     EXPECT_EQ(flushed[k].cloud.intensity, plain[k].cloud.intensity);
   }
+}
+
+TEST(PlaceCut, DefaultsPutAPointInSixPlaces) {
+  // 3 m/s, centres every 5/3 s, windows +-5 s: 6 places per point away from the drive's ends.
+  const double seconds = 120.0, speed = 3.0;
+  const auto poses = straight_drive(seconds, speed);
+  const Points pts = drive_points(seconds, speed, 300'000, 5);
+  PlaceCutter cutter(poses, PlaceCutConfig{});
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t b = 0; b < pts.x.size(); b += 65536) {
+    cutter.add(pts.chunk(b, std::min(pts.x.size(), b + 65536)));
+    cutter.flush_until(pts.t[std::min(pts.x.size(), b + 65536) - 1]);
+  }
+  const auto places = cutter.finish();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const PlaceCutStats& stats = cutter.stats();
+  const double per_point = static_cast<double>(stats.memberships) /
+                           static_cast<double>(stats.points - stats.out_of_range);
+  std::size_t voxels = 0;
+  for (const Place& p : places) voxels += p.cloud.size();
+  std::printf(
+      "3e5 points, %zu places, %.2f places per kept point, %.1f k voxels per place, "
+      "%.2f s (%.1f M points/s)\n",
+      places.size(), per_point,
+      static_cast<double>(voxels) / static_cast<double>(places.size()) / 1e3, s,
+      1e-6 * static_cast<double>(stats.points) / s);
+  EXPECT_EQ(places.size(), 73u);  // 360 m / 5 m + 1
+  EXPECT_GT(per_point, 5.5);      // 6 inside, fewer in the first and last 5 s
+  EXPECT_LE(per_point, 6.0);
 }
 
 TEST(PlaceCut, SetupErrorsThrowTyped) {
