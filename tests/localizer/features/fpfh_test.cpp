@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <random>
 #include <stdexcept>
@@ -281,13 +282,16 @@ TEST(ComputeFpfh, KittiScanAtThePapersRadius) {
     Keypoints keypoints;
     detect_iss(cloud, search, normals, {}, pool, keypoints);
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();  // process CPU time: the machine may be shared
     DescriptorBlock block;
     compute_fpfh(cloud, normals, search, keypoints, {}, pool, block);
-    const double seconds =
+    const double wall_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     std::printf(
-        "KITTI 000000 <30 m, %d worker(s): FPFH r = 7 m on %zu keypoints (%zu ok) in %.1f ms\n",
-        workers, keypoints.size(), block.count_ok(), 1e3 * seconds);
+        "KITTI 000000 <30 m, %d worker(s): FPFH r = 7 m on %zu keypoints (%zu ok): "
+        "wall %.1f ms, cpu %.1f ms\n",
+        workers, keypoints.size(), block.count_ok(), 1e3 * wall_s, 1e3 * cpu_s);
     EXPECT_GT(block.count_ok(), keypoints.size() * 9 / 10);
     if (workers == 1) {
       first = block;

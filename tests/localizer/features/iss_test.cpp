@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <random>
 #include <stdexcept>
@@ -289,9 +290,17 @@ Cloud load_kitti(const std::filesystem::path& path, float crop_m) {
   return c;
 }
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
+// Wall and process CPU time of a stage (the machine may be shared, so CPU time is the fairer one).
+struct Stopwatch {
+  std::chrono::steady_clock::time_point wall = std::chrono::steady_clock::now();
+  std::clock_t cpu = std::clock();
+  void report(const char* stage) const {
+    std::printf(
+        "  %-9s wall %7.1f ms, cpu %7.1f ms\n", stage,
+        1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - wall).count(),
+        1e3 * static_cast<double>(std::clock() - cpu) / CLOCKS_PER_SEC);
+  }
+};
 
 TEST(DetectIss, KittiScanCroppedTo30m) {
   ISHOT_SHARED_FILE(path, "real-scans/kitti00-start/velodyne/000000.bin");
@@ -300,38 +309,37 @@ TEST(DetectIss, KittiScanCroppedTo30m) {
   Keypoints first;
   for (const int workers : {1, 2}) {
     platform::WorkerPool pool(factory(), {.workers = workers});
-    auto t0 = std::chrono::steady_clock::now();
+    std::printf("KITTI 000000 <30 m, %d worker(s):\n", workers);
+    Stopwatch watch;
     Cloud cloud;
     voxelize(raw, {}, cloud);
-    const double t_voxel = seconds_since(t0);
-    t0 = std::chrono::steady_clock::now();
+    watch.report("voxelize");
+    watch = {};
     const NeighborSearch search(cloud);
-    const double t_tree = seconds_since(t0);
-    t0 = std::chrono::steady_clock::now();
+    watch.report("k-d tree");
+    watch = {};
     Normals normals;
     estimate_normals(cloud, search, Eigen::Vector3f::Zero(), {}, pool, normals);
-    const double t_normals = seconds_since(t0);
-    t0 = std::chrono::steady_clock::now();
+    watch.report("normals");
+    watch = {};
     Keypoints keypoints;
     detect_iss(cloud, search, normals, {}, pool, keypoints);
-    const double t_iss = seconds_since(t0);
+    watch.report("ISS-BR");
     const double valid_ratio =
         static_cast<double>(std::count(normals.valid.begin(), normals.valid.end(), 1)) /
         static_cast<double>(cloud.size());
-    std::printf(
-        "KITTI 000000 <30 m, %d worker(s): %zu points -> %zu voxels (%.1f ms), tree %.1f ms, "
-        "normals %.1f ms (%.3f valid), ISS %.1f ms: %zu keypoints\n",
-        workers, raw.size(), cloud.size(), 1e3 * t_voxel, 1e3 * t_tree, 1e3 * t_normals,
-        valid_ratio, 1e3 * t_iss, keypoints.size());
+    std::printf("  %zu points -> %zu voxels, normals %.3f valid, %zu keypoints\n", raw.size(),
+                cloud.size(), valid_ratio, keypoints.size());
     EXPECT_GT(cloud.size(), 7000u);
     EXPECT_LT(cloud.size(), 12000u);
     EXPECT_GT(valid_ratio, 0.95);
     EXPECT_GT(keypoints.size(), 60u);
     EXPECT_LT(keypoints.size(), 400u);
-    if (workers == 1)
+    if (workers == 1) {
       first = keypoints;
-    else
+    } else {
       EXPECT_EQ(keypoints, first);
+    }
   }
 }
 
