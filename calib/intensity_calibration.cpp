@@ -134,7 +134,8 @@ void IntensityCalibrator::add(const IntensityObservation& obs) {
   }
   if (entries_.size() == entries_.capacity()) {
     // Grow by doubling but never past the bound, so memory stays what the config says.
-    entries_.reserve(std::min(config_.max_entries, std::max<std::size_t>(1024, 2 * entries_.size())));
+    entries_.reserve(
+        std::min(config_.max_entries, std::max<std::size_t>(1024, 2 * entries_.size())));
   }
   entries_.push_back(entry);
   ++counters_.accepted;
@@ -168,14 +169,13 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
   result.observed.assign(kCalibrationBeams, {});
   auto& warnings = result.warnings;
   if (counters_.dropped_cell_limit > 0) {
-    warnings.push_back("cell limit max_cells = " + std::to_string(c.max_cells) + " reached: " +
-                       std::to_string(counters_.dropped_cell_limit) +
+    warnings.push_back("cell limit max_cells = " + std::to_string(c.max_cells) +
+                       " reached: " + std::to_string(counters_.dropped_cell_limit) +
                        " observations of new cells dropped");
   }
   if (counters_.dropped_entry_limit > 0) {
-    warnings.push_back("entry limit max_entries = " + std::to_string(c.max_entries) +
-                       " reached: " + std::to_string(counters_.dropped_entry_limit) +
-                       " observations dropped");
+    warnings.push_back("entry limit max_entries = " + std::to_string(c.max_entries) + " reached: " +
+                       std::to_string(counters_.dropped_entry_limit) + " observations dropped");
   }
 
   // Cell spans over the sorted entries.
@@ -194,7 +194,8 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
       for (std::size_t i = starts[k]; i < starts[k + 1]; ++i) {
         if (allowed[entries_[i].beam]) beams_seen |= 1u << entries_[i].beam;
       }
-      if (std::popcount(beams_seen) >= c.min_beams_per_cell) usable.push_back(static_cast<uint32_t>(k));
+      if (std::popcount(beams_seen) >= c.min_beams_per_cell)
+        usable.push_back(static_cast<uint32_t>(k));
     }
     return usable;
   };
@@ -240,6 +241,7 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
   std::vector<double> counts(logp.size());
   std::array<double, kLevels> prior_acc{};
   std::array<std::array<int, kLevels>, kCalibrationBeams> label{};  // argmax t per beam, raw
+  std::array<std::array<double, kLevels>, kCalibrationBeams> posterior_mean{};  // E[t | b, raw]
   uint64_t total_obs = 0;
   for (int b = 0; b < kCalibrationBeams; ++b) total_obs += result.beams[b].observations;
   double previous_ll = -std::numeric_limits<double>::infinity();
@@ -321,7 +323,25 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
       const double ll_per_obs = ll / static_cast<double>(total_obs);
       result.loglik_per_obs.push_back(ll_per_obs);
       result.iterations = iter;
-      const int lut_change = compute_labels(log_prior);
+      // Table movement on the t scale (0..100) over the raw values the beams observed.
+      double lut_change = compute_labels(log_prior);
+      if (c.table_estimate == TableEstimate::kPosteriorMean) {
+        lut_change = 0.0;
+        for (int b = 0; b < kCalibrationBeams; ++b) {
+          if (!strong[b]) continue;
+          for (int a = 0; a < kLevels; ++a) {
+            if (result.observed[b][a] < c.min_raw_count) continue;
+            double n = 0.0, sum = 0.0;
+            for (int t = 0; t < kLevels; ++t) {
+              n += counts[at(b, a, t)];
+              sum += t * counts[at(b, a, t)];
+            }
+            const double mean = n > 0.0 ? sum / n : 0.0;
+            lut_change = std::max(lut_change, std::abs(mean - posterior_mean[b][a]));
+            posterior_mean[b][a] = mean;
+          }
+        }
+      }
       // Stopping rule: the log-likelihood (non-decreasing under EM) gains less than the
       // tolerance per observation, or no table entry moved by more than lut_tolerance.
       const bool ll_flat = ll_per_obs - previous_ll < c.loglik_tolerance_per_obs;
@@ -338,9 +358,28 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
     }
   }
 
-  // The table's prior: pi blurred by a Gaussian of table_prior_smoothing_raw, so that the
-  // argmax does not snap every raw value onto the few most frequent true values of the site.
-  if (c.table_prior_smoothing_raw > 0.0) {
+  // The label each (beam, raw) gets, on the 0..100 scale of t.
+  std::array<std::array<double, kLevels>, kCalibrationBeams> table_label{};
+  for (int b = 0; b < kCalibrationBeams; ++b) {
+    for (int a = 0; a < kLevels; ++a) table_label[b][a] = label[b][a];
+  }
+  if (c.table_estimate == TableEstimate::kPosteriorMean && !cells.empty() && n_strong > 0) {
+    // counts[b][a][t] holds the last E-step's expected number of (beam b, raw a) observations on
+    // cells of true value t: their mean is E[t | b, a].
+    for (int b = 0; b < kCalibrationBeams; ++b) {
+      if (!strong[b]) continue;
+      for (int a = 0; a < kLevels; ++a) {
+        double n = 0.0, sum = 0.0;
+        for (int t = 0; t < kLevels; ++t) {
+          n += counts[at(b, a, t)];
+          sum += t * counts[at(b, a, t)];
+        }
+        if (n > 0.0) table_label[b][a] = sum / n;
+      }
+    }
+  } else if (c.table_prior_smoothing_raw > 0.0) {
+    // The table's prior: pi blurred by a Gaussian of table_prior_smoothing_raw, so that the
+    // argmax does not snap every raw value onto the few most frequent true values of the site.
     std::array<double, kLevels> smooth{};
     for (int t = 0; t < kLevels; ++t) {
       double s = 0.0, wsum = 0.0;
@@ -353,6 +392,9 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
       smooth[t] = std::log(s / wsum);
     }
     compute_labels(smooth);
+    for (int b = 0; b < kCalibrationBeams; ++b) {
+      for (int a = 0; a < kLevels; ++a) table_label[b][a] = label[b][a];
+    }
   }
 
   // Per beam: monotone table on the label scale over the observed raw values, filled between
@@ -365,7 +407,7 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
     for (int a = 0; a < kLevels; ++a) {
       if (result.observed[b][a] >= c.min_raw_count) {
         raws.push_back(a);
-        y.push_back(label[b][a]);
+        y.push_back(table_label[b][a]);
         w.push_back(result.observed[b][a]);
       }
     }
@@ -376,9 +418,8 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
       continue;
     }
     make_monotone(y, w);
-    const double slope = raws.back() > raws.front()
-                             ? (y.back() - y.front()) / (raws.back() - raws.front())
-                             : 1.0;
+    const double slope =
+        raws.back() > raws.front() ? (y.back() - y.front()) / (raws.back() - raws.front()) : 1.0;
     std::size_t j = 0;
     for (int a = 0; a < kLevels; ++a) {
       double v = 0.0;
@@ -439,8 +480,9 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
     auto& row = result.lut.beams[b];
     for (int a = 0; a < 256; ++a) {
       // Paper, Sec. III-A: raw 100 and beyond (retro-reflective) -> 1.
-      row[a] = a >= kDiffuseRawMax ? 1.0f
-                                   : static_cast<float>(std::clamp(anchored(table[b][a]), 0.0, 1.0));
+      row[a] = a >= kDiffuseRawMax
+                   ? 1.0f
+                   : static_cast<float>(std::clamp(anchored(table[b][a]), 0.0, 1.0));
     }
   }
   // Weak beams: the mean of the calibrated beams, or the identity when there is none.
@@ -461,11 +503,10 @@ IntensityCalibrationResult IntensityCalibrator::solve() {
       row[a] = static_cast<float>(v);
     }
     report.raw_values_filled = kLevels;
-    warnings.push_back("beam (ring) " + std::to_string(b) + ": only " +
-                       std::to_string(beam_obs[b]) + " usable observations (< " +
-                       std::to_string(c.min_beam_observations) + "); its table is " +
-                       (n_strong > 0 ? "the mean of the calibrated beams" : "the identity") +
-                       ", not learned");
+    warnings.push_back(
+        "beam (ring) " + std::to_string(b) + ": only " + std::to_string(beam_obs[b]) +
+        " usable observations (< " + std::to_string(c.min_beam_observations) + "); its table is " +
+        (n_strong > 0 ? "the mean of the calibrated beams" : "the identity") + ", not learned");
   }
   return result;
 }

@@ -30,23 +30,29 @@ namespace ishot::calib {
 inline constexpr int kCalibrationBeams = 16;  // VLP-16 rings 0..15
 inline constexpr int kDiffuseRawMax = 100;    // raw 0..100 diffuse, 101..255 retro-reflective
 
+// How the table reads a true value off the EM for (beam, raw): the posterior mean
+// E[t | beam, raw] over the cells where the beam returned that raw value, or the most likely t
+// (Levinson & Thrun's argmax), which snaps raw values onto the site's few frequent materials.
+enum class TableEstimate : uint8_t { kPosteriorMean, kMostLikely };
+
 struct IntensityCalibrationConfig {
-  double cell_size_m = 0.3;               // voxel edge of a map cell
-  double intensity_max_range_m = 30.0;    // farther returns are not trusted (paper, Sec. III-A)
-  double intensity_min_range_m = 1.0;     // the vehicle and the mount itself
-  std::size_t max_cells = 1'000'000;      // about 40 B each; new cells beyond are dropped
-  std::size_t max_entries = 8'000'000;    // distinct (cell, beam, raw) entries, 12 B each
-  int min_beams_per_cell = 2;             // a cell seen by one beam says nothing across beams
+  double cell_size_m = 0.2;             // voxel edge of a map cell (0.3 m mixes surfaces)
+  double intensity_max_range_m = 30.0;  // farther returns are not trusted (paper, Sec. III-A)
+  double intensity_min_range_m = 1.0;   // the vehicle and the mount itself
+  std::size_t max_cells = 1'000'000;    // about 40 B each; new cells beyond are dropped
+  std::size_t max_entries = 8'000'000;  // distinct (cell, beam, raw) entries, 12 B each
+  int min_beams_per_cell = 2;           // a cell seen by one beam says nothing across beams
   int max_iterations = 60;
   // Stop when the log-likelihood gains less than this per observation (nats) between
   // iterations, or when no table entry moves by more than lut_tolerance on the [0, 1] scale.
   double loglik_tolerance_per_obs = 1e-6;
-  double lut_tolerance = 1e-4;
-  double init_noise_sd_raw = 3.0;         // identity response blurred by this Gaussian at start
-  double response_prior_weight = 0.5;     // pseudo-counts of that kernel kept in every column
-  double table_prior_smoothing_raw = 8.0; // blur of the cells' prior in the final argmax (0: none)
-  uint64_t min_beam_observations = 2000;  // fewer usable observations: the beam falls back
-  uint32_t min_raw_count = 3;             // a raw value seen fewer times is "not observed"
+  double lut_tolerance = 1e-3;
+  double init_noise_sd_raw = 3.0;      // identity response blurred by this Gaussian at start
+  double response_prior_weight = 0.5;  // pseudo-counts of that kernel kept in every column
+  TableEstimate table_estimate = TableEstimate::kPosteriorMean;
+  double table_prior_smoothing_raw = 8.0;  // kMostLikely: blur of the cells' prior (0: none)
+  uint64_t min_beam_observations = 2000;   // fewer usable observations: the beam falls back
+  uint32_t min_raw_count = 3;              // a raw value seen fewer times is "not observed"
 };
 
 enum class BeamFallback : uint8_t { kNone, kMeanOfOtherBeams, kIdentity };
@@ -59,15 +65,15 @@ struct BeamCalibrationReport {
 };
 
 struct IntensityCalibrationCounters {
-  uint64_t observations_added = 0;  // calls of add() with a valid ring
-  uint64_t accepted = 0;            // stored (range and value tests passed, memory available)
-  uint64_t rejected_range = 0;      // beyond intensity_max_range_m or below the minimum
-  uint64_t rejected_ring = 0;       // ring outside 0..15
-  uint64_t retro_reflective = 0;    // raw > 100: mapped to 1, not used by EM
-  uint64_t dropped_cell_limit = 0;  // observations of new cells beyond max_cells
-  uint64_t dropped_entry_limit = 0; // observations beyond max_entries after compaction
-  uint64_t non_finite = 0;          // NaN/inf coordinates or range
-  uint64_t outside_grid = 0;        // beyond +-2^20 cells from the origin
+  uint64_t observations_added = 0;   // calls of add() with a valid ring
+  uint64_t accepted = 0;             // stored (range and value tests passed, memory available)
+  uint64_t rejected_range = 0;       // beyond intensity_max_range_m or below the minimum
+  uint64_t rejected_ring = 0;        // ring outside 0..15
+  uint64_t retro_reflective = 0;     // raw > 100: mapped to 1, not used by EM
+  uint64_t dropped_cell_limit = 0;   // observations of new cells beyond max_cells
+  uint64_t dropped_entry_limit = 0;  // observations beyond max_entries after compaction
+  uint64_t non_finite = 0;           // NaN/inf coordinates or range
+  uint64_t outside_grid = 0;         // beyond +-2^20 cells from the origin
 };
 
 struct IntensityCalibrationResult {

@@ -33,7 +33,7 @@ struct Beam {
 std::array<Beam, kCalibrationBeams> make_beams() {
   std::array<Beam, kCalibrationBeams> beams{};
   for (int b = 0; b < kCalibrationBeams; b += 2) {
-    const double d = 0.03 * (b / 2 + 1);                       // 0.03 .. 0.24
+    const double d = 0.03 * (b / 2 + 1);                           // 0.03 .. 0.24
     const double lg = std::log(1.25) * ((b / 2) % 4 - 1.5) / 1.5;  // log gamma in +-log 1.25
     beams[b] = {0.0, 1.0 - d, std::exp(lg), 1.0 + 0.25 * (b % 5)};
     beams[b + 1] = {0.0, 1.0 + d * 0.8, std::exp(-lg), 1.0 + 0.25 * ((b + 3) % 5)};
@@ -47,15 +47,17 @@ struct Synthetic {
   std::vector<std::array<int, 3>> cell_index;
 };
 
-// Cells on a grid (0.3 m), reflectivity uniform in [0.03, 0.97]; each cell seen by `beams_per_cell`
-// random beams, `hits` times each. Beam `starved` (if >= 0) is kept to `starved_hits` in total.
+// Cells on a grid of the default cell size, reflectivity uniform in [0.03, 0.97]; each cell seen by
+// `beams_per_cell` random beams, `hits` times each. Beam `starved` (if >= 0) is kept to
+// `starved_hits` in total.
 Synthetic make_observations(const std::array<Beam, kCalibrationBeams>& beams, int n_cells,
                             int beams_per_cell, int hits, uint32_t seed, int starved = -1,
                             int starved_hits = 0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> rho_dist(0.03, 0.97);
   std::uniform_int_distribution<int> beam_dist(0, kCalibrationBeams - 1);
-  std::uniform_real_distribution<double> jitter(0.02, 0.28);
+  const double cell_m = IntensityCalibrationConfig{}.cell_size_m;
+  std::uniform_real_distribution<double> jitter(0.05 * cell_m, 0.95 * cell_m);
   std::normal_distribution<double> noise(0.0, 1.0);
   Synthetic s;
   int starved_left = starved_hits;
@@ -73,9 +75,9 @@ Synthetic make_observations(const std::array<Beam, kCalibrationBeams>& beams, in
         if (b == starved && starved_left-- <= 0) break;
         const double v = beams[b].curve(rho) + beams[b].noise_sd * noise(rng);
         IntensityObservation o;
-        o.x_m = idx[0] * 0.3 + jitter(rng);
-        o.y_m = idx[1] * 0.3 + jitter(rng);
-        o.z_m = idx[2] * 0.3 + jitter(rng);
+        o.x_m = idx[0] * cell_m + jitter(rng);
+        o.y_m = idx[1] * cell_m + jitter(rng);
+        o.z_m = idx[2] * cell_m + jitter(rng);
         o.range_m = 12.0f;
         o.ring = static_cast<uint8_t>(b);
         o.raw = static_cast<uint8_t>(std::lround(std::clamp(v, 0.0, 100.0)));
@@ -152,8 +154,8 @@ TEST(IntensityCalibration, RecoversKnownResponses) {
   std::printf("synthetic: mean MAE over beams %.4f, %d iterations\n", total / 16, r.iterations);
   for (const double rho : {0.2, 0.5, 0.7}) {
     const auto [raw_sd, cal_sd] = material_spread(r.lut, beams, rho);
-    std::printf("material rho %.1f: spread raw %.4f calibrated %.4f (%.1fx)\n", rho, raw_sd,
-                cal_sd, raw_sd / cal_sd);
+    std::printf("material rho %.1f: spread raw %.4f calibrated %.4f (%.1fx)\n", rho, raw_sd, cal_sd,
+                raw_sd / cal_sd);
     EXPECT_GE(raw_sd / cal_sd, 3.0) << "rho " << rho;
   }
   // The log-likelihood never decreases under EM.
@@ -161,7 +163,6 @@ TEST(IntensityCalibration, RecoversKnownResponses) {
     EXPECT_GE(r.loglik_per_obs[i], r.loglik_per_obs[i - 1] - 1e-9);
   }
 }
-
 
 TEST(IntensityCalibration, StoppingRuleTerminatesAndReportsNonConvergence) {
   const auto beams = make_beams();

@@ -16,9 +16,9 @@
 #include "calib/intensity_evaluation.hpp"
 #include "config/intensity_lut_yaml.hpp"
 #include "config/mount_yaml.hpp"
+#include "pipeline/intensity_drive.hpp"
 #include "sim/scenario/scenario.hpp"
 #include "tests/pipeline/sim_recording.hpp"
-#include "pipeline/intensity_drive.hpp"
 
 namespace ishot {
 namespace {
@@ -27,9 +27,13 @@ namespace fs = std::filesystem;
 
 const fs::path& scenario_dir() {
   static const fs::path dir = [] {
-    const fs::path d = fs::temp_directory_path() / ("ishot_intensity_drive_" + std::to_string(::getpid()));
+    const fs::path d =
+        fs::temp_directory_path() / ("ishot_intensity_drive_" + std::to_string(::getpid()));
     sim::ScenarioConfig c = sim::scenario_preset(sim::ScenarioSize::kTiny, 1);
     c.train.scans = c.gator.scans = c.pole.scans = c.occlusion.scans = 0;  // only the drives
+    // 20 s rather than tiny's 5 s: on 5 s each beam sees the mid-range raw values (rho 0.35-0.5)
+    // only a few dozen times and the tables there disagree across beams (spread not reduced).
+    c.calibration_drive_s = 20.0;
     (void)sim::generate_scenario(c, d);
     return d;
   }();
@@ -58,42 +62,50 @@ std::pair<double, double> material_spread(const calib::IntensityLut& learned,
   return {sd(raw), sd(cal)};
 }
 
-TEST(IntensityCalibrationDrive, RecoversTheSimulatorsCurves) {
-  const fs::path d = scenario_dir() / "calibration";
-  const auto mount = config::read_mount_yaml(d / "mount.yaml");
-  const auto trajectory = calib::read_tum(d / "trajectory.tum");
+// The drive calibrated once with the default config (the two tests below share it).
+struct DriveRun {
+  pipeline::DriveCalibration cal;
+  bool progress_monotone = true;
   double last_progress = -1.0;
-  bool monotone = true;
-  const pipeline::DriveCalibration cal =
-      pipeline::calibrate_drive(d / "drive.pcap", mount, trajectory, {}, [&](double f) {
-        monotone = monotone && f >= last_progress;
-        last_progress = f;
-      });
-  EXPECT_TRUE(monotone);
-  EXPECT_GT(last_progress, 0.5);
+};
+const DriveRun& drive_run() {
+  static const DriveRun run = [] {
+    const fs::path d = scenario_dir() / "calibration";
+    DriveRun r;
+    r.cal = pipeline::calibrate_drive(d / "drive.pcap", config::read_mount_yaml(d / "mount.yaml"),
+                                      calib::read_tum(d / "trajectory.tum"), {}, [&](double f) {
+                                        r.progress_monotone =
+                                            r.progress_monotone && f >= r.last_progress;
+                                        r.last_progress = f;
+                                      });
+    return r;
+  }();
+  return run;
+}
+
+TEST(IntensityCalibrationDrive, RecoversTheSimulatorsCurves) {
+  const pipeline::DriveCalibration& cal = drive_run().cal;
+  EXPECT_TRUE(drive_run().progress_monotone);
+  EXPECT_GT(drive_run().last_progress, 0.5);
   EXPECT_TRUE(cal.assembly.ok()) << cal.assembly.summary();
   EXPECT_TRUE(cal.result.converged);
   EXPECT_TRUE(cal.warnings.empty()) << cal.warnings.front();
   const auto truth = config::read_intensity_lut(scenario_dir() / "truth" / "intensity.yaml");
   const calib::CalibrationError e =
       calib::evaluate_intensity_lut(cal.result.lut, truth, &cal.result.observed);
-  std::printf("tiny calibration drive: %llu observations, %zu cells used, %d iterations, "
-              "MAE %.4f (observed-weighted)\n",
-              static_cast<unsigned long long>(cal.counters.accepted), cal.result.cells_used,
-              cal.result.iterations, e.mean_abs_error);
+  std::printf(
+      "tiny calibration drive: %llu observations, %zu cells used, %d iterations, "
+      "MAE %.4f (observed-weighted)\n",
+      static_cast<unsigned long long>(cal.counters.accepted), cal.result.cells_used,
+      cal.result.iterations, e.mean_abs_error);
   RecordProperty("mae", std::to_string(e.mean_abs_error));
   EXPECT_LT(e.mean_abs_error, 0.03);
 }
 
-// KNOWN FAILURE (disabled so the suite stays green; run with --gtest_also_run_disabled_tests):
-// on the tiny drive the across-beam spread of a material drops 5.2x at rho 0.2 but not at 0.35
-// (0.8x) or 0.5 (0.8x): the learned tables disagree across beams in the mid range, where each
-// beam observed few raw values. See docs/intensity-calibration.md "Open".
-TEST(IntensityCalibrationDrive, DISABLED_MaterialSpreadAcrossBeamsDropsThreefold) {
-  const fs::path d = scenario_dir() / "calibration";
-  const pipeline::DriveCalibration cal =
-      pipeline::calibrate_drive(d / "drive.pcap", config::read_mount_yaml(d / "mount.yaml"),
-                             calib::read_tum(d / "trajectory.tum"), {});
+// The across-beam spread of one material drops at least 3x (issue 4), at the reflectivities of
+// the site's common ground and wall materials (0.2, 0.35) and a bright one (0.5).
+TEST(IntensityCalibrationDrive, MaterialSpreadAcrossBeamsDropsThreefold) {
+  const pipeline::DriveCalibration& cal = drive_run().cal;
   const auto truth = config::read_intensity_lut(scenario_dir() / "truth" / "intensity.yaml");
   for (const double rho : {0.2, 0.35, 0.5}) {
     const auto [raw_sd, cal_sd] = material_spread(cal.result.lut, truth, rho);
@@ -110,11 +122,11 @@ TEST(IntensityCalibrationDrive, EncoderGapAndShortTrajectoryAreReportedNotGarbag
   const auto trajectory = calib::read_tum(d / "trajectory.tum");
   const int64_t t0 = trajectory.start_ns();
   // Encoder silent for 0.5 s in the middle.
-  const std::size_t dropped = test::rewrite_pcap(d / "drive.pcap", scratch / "gap.pcap",
-                                                 [&](const driver::Datagram& g) {
-    return g.dst_port == 2370 && g.receive_ns > t0 + 2'000'000'000 &&
-           g.receive_ns < t0 + 2'500'000'000;
-  });
+  const std::size_t dropped =
+      test::rewrite_pcap(d / "drive.pcap", scratch / "gap.pcap", [&](const driver::Datagram& g) {
+        return g.dst_port == 2370 && g.receive_ns > t0 + 2'000'000'000 &&
+               g.receive_ns < t0 + 2'500'000'000;
+      });
   ASSERT_GT(dropped, 400u);
   // Poses for the first 3.5 s only.
   std::vector<calib::TimedPose> poses;
@@ -129,9 +141,9 @@ TEST(IntensityCalibrationDrive, EncoderGapAndShortTrajectoryAreReportedNotGarbag
   for (const auto& w : cal.warnings) {
     std::printf("warning: %s\n", w.c_str());
     gap = gap || w.find(pipeline::to_string(pipeline::IssueKind::kEncoderGap)) != std::string::npos;
-    not_covering = not_covering ||
-                   w.find(pipeline::to_string(pipeline::IssueKind::kTrajectoryNotCovering)) !=
-                       std::string::npos;
+    not_covering =
+        not_covering || w.find(pipeline::to_string(pipeline::IssueKind::kTrajectoryNotCovering)) !=
+                            std::string::npos;
   }
   EXPECT_TRUE(gap);
   EXPECT_TRUE(not_covering);
@@ -146,8 +158,9 @@ TEST(IntensityCalibrationDrive, EncoderGapAndShortTrajectoryAreReportedNotGarbag
   // A trajectory that covers none of the recording is a setup error.
   std::vector<calib::TimedPose> late{{trajectory.end_ns() + 3'600'000'000'000, {}},
                                      {trajectory.end_ns() + 3'601'000'000'000, {}}};
-  EXPECT_THROW((void)pipeline::calibrate_drive(d / "drive.pcap", mount, calib::Trajectory(late), {}),
-               pipeline::AssemblyError);
+  EXPECT_THROW(
+      (void)pipeline::calibrate_drive(d / "drive.pcap", mount, calib::Trajectory(late), {}),
+      pipeline::AssemblyError);
 }
 
 // The CLIs end to end, when the ishot binary is built.
