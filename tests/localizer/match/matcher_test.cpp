@@ -80,6 +80,7 @@ void expect_same(const std::vector<Match2>& got, const std::vector<Match2>& want
 struct Pools {
   platform::ThreadFactory factory;
   platform::WorkerPool one{factory, {.workers = 1}};
+  platform::WorkerPool two{factory, {.workers = 2}};
   platform::WorkerPool three{factory, {.workers = 3}};
 };
 
@@ -224,6 +225,14 @@ TEST(Matcher, FullSizeIsExactAndFasterThanANaiveLoop) {
   matcher.match(db, queries, pools.one, got);
   const auto t1 = std::chrono::steady_clock::now();
   const double matcher_s = std::chrono::duration<double>(t1 - t0).count();
+  std::vector<Match2> got2;
+  matcher.match(db, queries, pools.two, got2);
+  const double matcher2_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  for (std::size_t i = 0; i < kQueries; ++i) {
+    ASSERT_EQ(got2[i].best, got[i].best);
+    ASSERT_EQ(got2[i].second, got[i].second);
+  }
 
   DescriptorBlock sample(kNaiveSample, kIshotDims);
   for (std::size_t i = 0; i < kNaiveSample; ++i) {
@@ -255,9 +264,9 @@ TEST(Matcher, FullSizeIsExactAndFasterThanANaiveLoop) {
   for (std::size_t i = 0; i < kNaiveSample; ++i) got_sample.push_back(got[i * 15]);
   expect_same(got_sample, want);
   std::printf(
-      "matcher 30000 x 300 x 1344, 1 worker: %.3f s; naive loops extrapolated from %zu "
-      "queries: double %.3f s (%.1fx), float %.3f s (%.1fx); exact fallbacks %zu\n",
-      matcher_s, kNaiveSample, naive_s, naive_s / matcher_s, naive_float_s,
+      "matcher 30000 x 300 x 1344: 1 worker %.3f s, 2 workers %.3f s; naive loops extrapolated "
+      "from %zu queries: double %.3f s (%.1fx), float %.3f s (%.1fx); exact fallbacks %zu\n",
+      matcher_s, matcher2_s, kNaiveSample, naive_s, naive_s / matcher_s, naive_float_s,
       naive_float_s / matcher_s, matcher.last_exact_fallbacks());
   RecordProperty("naive_float_s", std::to_string(naive_float_s));
   RecordProperty("matcher_s", std::to_string(matcher_s));
