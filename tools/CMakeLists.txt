@@ -2,7 +2,8 @@
 file(GLOB TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(ishot ${TOOL_SOURCES})
 target_include_directories(ishot PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(ishot PRIVATE ishot::sim_scenario ishot::calib ishot::config ishot::driver_io ishot::driver_decode ishot::platform CLI11::CLI11)
+target_link_libraries(ishot PRIVATE ishot::sim_scenario ishot::calib ishot::config ishot::driver_io ishot::driver_decode ishot::platform CLI11::CLI11
+  ishot::localizer_eval ishot::localizer_places ishot::localizer_match ishot::localizer_features ishot::report)
 ishot_target_defaults(ishot)
 if(TARGET ishot::pipeline)
   target_link_libraries(ishot PRIVATE ishot::pipeline)

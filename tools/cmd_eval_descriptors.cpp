@@ -1,0 +1,480 @@
+// ishot eval-descriptors: the descriptor evaluation of the paper's Sec. IV-B / Table II / Fig. 7
+// on a map drive and static test scans (docs/descriptor-evaluation.md).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "calib/intensity_lut.hpp"
+#include "calib/trajectory.hpp"
+#include "config/intensity_lut_yaml.hpp"
+#include "config/mount_yaml.hpp"
+#include "localizer/eval/descriptor_eval.hpp"
+#include "localizer/features/extract.hpp"
+#include "localizer/match/matcher.hpp"
+#include "localizer/places/place_cut.hpp"
+#include "pipeline/scan_assembler.hpp"
+#include "platform/clock.hpp"
+#include "platform/worker_pool.hpp"
+#include "tools/commands.hpp"
+#include "tools/replay_options.hpp"
+
+namespace ishot::tools {
+
+namespace {
+
+namespace fs = std::filesystem;
+using localizer::DescriptorKind;
+using localizer::IntensityChannel;
+
+constexpr const char* kDefaultDescriptors = "ishot,ishot-c,shot,fpfh,usc";
+
+// Setup errors of this command: printed with the command's name, exit code 2.
+class EvalInputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+double seconds_since(int64_t start_ns) {
+  return static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9;
+}
+
+void require_file(const fs::path& path, const std::string& what) {
+  if (!fs::is_regular_file(path)) {
+    throw EvalInputError(what + ": " + path.string() + " does not exist (or is not a file)");
+  }
+}
+
+struct GroundTruthScan {
+  int scan = 0;
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+};
+
+// ground_truth.csv of a scan set (docs/simulator.md): header scan,x,y,z,qx,qy,qz,qw, one row per
+// scan, T_world_base. Strict: a malformed row names the file and line.
+std::vector<GroundTruthScan> read_ground_truth(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw EvalInputError(path.string() + ": cannot open");
+  std::string line;
+  if (!std::getline(in, line) || line != "scan,x,y,z,qx,qy,qz,qw") {
+    throw EvalInputError(path.string() + ": the first line must be scan,x,y,z,qx,qy,qz,qw");
+  }
+  std::vector<GroundTruthScan> out;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream fields(line);
+    GroundTruthScan g;
+    double x, y, z, qx, qy, qz, qw;
+    std::string rest;
+    if (!(fields >> g.scan >> x >> y >> z >> qx >> qy >> qz >> qw) || (fields >> rest) ||
+        g.scan < 0) {
+      throw EvalInputError(path.string() + ":" + std::to_string(number) +
+                           ": expected scan,x,y,z,qx,qy,qz,qw with scan >= 0");
+    }
+    const Eigen::Quaterniond q(qw, qx, qy, qz);
+    if (!std::isfinite(x + y + z) || !(std::abs(q.norm() - 1.0) < 1e-3)) {
+      throw EvalInputError(path.string() + ":" + std::to_string(number) +
+                           ": non-finite position or a quaternion that is not unit");
+    }
+    g.T_world_base.linear() = q.normalized().toRotationMatrix();
+    g.T_world_base.translation() = Eigen::Vector3d(x, y, z);
+    out.push_back(g);
+  }
+  return out;
+}
+
+std::string scan_stem(int scan) {
+  char name[32];
+  std::snprintf(name, sizeof name, "scan_%03d", scan);
+  return name;
+}
+
+struct ScanSet {
+  std::string name;  // the folder's name: the JSON key
+  fs::path dir;
+  std::vector<GroundTruthScan> scans;
+};
+
+// Per descriptor and scan set: the records and the costs.
+struct SetResult {
+  std::vector<localizer::QueryRecord> records;
+  std::size_t scans = 0;
+  std::size_t keypoints = 0;  // summed over scans
+  double time_s = 0.0;        // description + matching, summed over scans
+  localizer::PrCurve curve;
+};
+
+struct DescriptorRun {
+  localizer::DescriptorName name;
+  std::unique_ptr<localizer::DescriptorDatabase> db;
+  std::size_t db_keypoints = 0;  // keypoints of all places (ok or not)
+  double db_time_s = 0.0;        // describing the places
+  std::vector<SetResult> sets;   // parallel to the scan sets
+};
+
+std::string number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.9g", v);
+  return text;
+}
+
+std::string optional_number(const std::optional<double>& v) {
+  return v ? number(*v) : std::string("null");
+}
+
+// The JSON document; `full` adds the counts and sizes (results.json), without them it is the
+// --json schema {"descriptors": {NAME: {SET: {auc, rel_auc_vs_shot, time_per_scan_s, curve}}}}.
+std::string results_json(const std::vector<DescriptorRun>& runs, const std::vector<ScanSet>& sets,
+                         const DescriptorRun* shot, std::size_t places, bool full) {
+  std::string j = "{\"descriptors\": {";
+  for (std::size_t d = 0; d < runs.size(); ++d) {
+    const DescriptorRun& run = runs[d];
+    j += (d == 0 ? "" : ", ") + json_string(std::string(run.name.name)) + ": {";
+    for (std::size_t s = 0; s < sets.size(); ++s) {
+      const SetResult& r = run.sets[s];
+      const auto rel = shot != nullptr
+                           ? localizer::relative_auc(r.curve.auc, shot->sets[s].curve.auc)
+                           : std::nullopt;
+      j += (s == 0 ? "" : ", ") + json_string(sets[s].name) + ": {";
+      j += "\"auc\": " + number(r.curve.auc);
+      j += ", \"rel_auc_vs_shot\": " + optional_number(rel);
+      j += ", \"time_per_scan_s\": " +
+           number(r.scans > 0 ? r.time_s / static_cast<double>(r.scans) : 0.0);
+      if (full) {
+        j += ", \"scans\": " + std::to_string(r.scans);
+        j += ", \"keypoints_per_scan\": " +
+             number(r.scans > 0 ? static_cast<double>(r.keypoints) / static_cast<double>(r.scans)
+                                : 0.0);
+        j += ", \"queries\": " + std::to_string(r.curve.queries);
+        j += ", \"true_positives\": " + std::to_string(r.curve.true_positives);
+        j += ", \"db_size\": " + std::to_string(run.db->size());
+      }
+      j += ", \"curve\": [";
+      for (std::size_t k = 0; k < r.curve.points.size(); ++k) {
+        const auto& p = r.curve.points[k];
+        j += (k == 0 ? "[" : ", [") + number(p.recall) + ", " + number(p.precision) + ", " +
+             number(p.tau) + "]";
+      }
+      j += "]}";
+    }
+    j += "}";
+  }
+  j += "}";
+  if (full) j += ", \"places\": " + std::to_string(places) + ", \"tp_radius_m\": 5";
+  return j + "}\n";
+}
+
+struct Options {
+  std::string map;
+  std::vector<std::string> scans;
+  std::string descriptors = kDefaultDescriptors;
+  std::string intensity;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::string out;
+  bool json = false;
+  double tp_radius_m = 5.0;
+};
+
+void run(const Options& o) {
+  // --- Inputs, all checked before any work.
+  const fs::path map_dir(o.map);
+  require_file(map_dir / "drive.pcap", "--map");
+  require_file(map_dir / "trajectory.tum", "--map");
+  require_file(map_dir / "mount.yaml", "--map");
+  std::vector<ScanSet> sets;
+  for (const std::string& s : o.scans) {
+    ScanSet set;
+    set.dir = fs::path(s);
+    set.name = set.dir.filename().empty() ? set.dir.parent_path().filename().string()
+                                          : set.dir.filename().string();
+    require_file(set.dir / "ground_truth.csv", "--scans");
+    set.scans = read_ground_truth(set.dir / "ground_truth.csv");
+    if (set.scans.empty()) {
+      throw EvalInputError("--scans " + s + ": ground_truth.csv lists no scan (empty set)");
+    }
+    for (const auto& g : set.scans) {
+      require_file(set.dir / (scan_stem(g.scan) + ".pcap"), "--scans " + s);
+      // A scan's own mount file (pole: the height varies per scan), else the set's.
+      if (!fs::is_regular_file(set.dir / (scan_stem(g.scan) + ".mount.yaml"))) {
+        require_file(set.dir / "mount.yaml",
+                     "--scans " + s + " (no " + scan_stem(g.scan) + ".mount.yaml either)");
+      }
+    }
+    for (const ScanSet& other : sets) {
+      if (other.name == set.name) {
+        throw EvalInputError("--scans: two sets named " + set.name +
+                             " (the folder name is the result key)");
+      }
+    }
+    sets.push_back(std::move(set));
+  }
+  std::vector<DescriptorRun> runs;
+  {
+    std::stringstream list(o.descriptors);
+    for (std::string name; std::getline(list, name, ',');) {
+      if (name.empty()) continue;
+      try {
+        const localizer::DescriptorName& parsed = localizer::parse_descriptor(name);
+        for (const DescriptorRun& r : runs) {
+          if (r.name.name == parsed.name) throw EvalInputError("--descriptors: " + name + " twice");
+        }
+        runs.push_back({parsed, nullptr, 0, 0.0, {}});
+      } catch (const std::invalid_argument& e) {
+        throw EvalInputError(std::string("--descriptors: ") + e.what());
+      }
+    }
+  }
+  if (runs.empty()) throw EvalInputError("--descriptors: no descriptor named");
+  std::optional<calib::IntensityLut> lut;
+  if (!o.intensity.empty()) {
+    require_file(o.intensity, "--intensity");
+    lut = config::read_intensity_lut(o.intensity);
+  }
+  for (const DescriptorRun& r : runs) {
+    if (r.name.intensity == IntensityChannel::kCalibrated && !lut) {
+      throw EvalInputError(
+          "--descriptors includes " + std::string(r.name.name) +
+          ", which needs calibrated intensity: pass --intensity intensity.yaml (made by ishot "
+          "calibrate-intensity on the calibration drive, docs/intensity-calibration.md), or "
+          "leave " +
+          std::string(r.name.name) + " out of --descriptors");
+    }
+  }
+  if (o.threads < 1 || o.threads > 256) throw EvalInputError("--threads must be 1..256");
+  if (!(o.tp_radius_m > 0.0)) throw EvalInputError("--tp-radius-m must be > 0");
+  const fs::path out_dir(o.out);
+  fs::create_directories(out_dir);
+
+  const localizer::FeatureConfig features;
+  localizer::FeatureConfig place_features = features;
+  place_features.max_range_m = 0.0f;  // the place cut already dropped measurements beyond 40 m
+  platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-eval", -1});
+  localizer::Matcher matcher(localizer::MatcherConfig{}, pool.size());
+  const auto calibrated = [&](uint8_t ring, uint8_t raw) {
+    return lut && ring < lut->beams.size() ? lut->apply(ring, raw) : 0.0f;
+  };
+
+  // --- Map: assemble the drive in the world frame into the place cutter (paper Sec. III-B).
+  const int64_t map_start_ns = platform::monotonic_ns();
+  const calib::MountModel map_mount = config::read_mount_yaml(map_dir / "mount.yaml");
+  const calib::Trajectory trajectory = calib::read_tum(map_dir / "trajectory.tum");
+  std::vector<localizer::StampedPose> poses;
+  for (const auto& p : trajectory.poses()) poses.push_back({p.t_ns, p.T_world_base});
+  localizer::PlaceCutter cutter(std::move(poses), localizer::PlaceCutConfig{});
+  pipeline::AssemblyConfig drive_config;
+  drive_config.rotations = 0;
+  std::vector<float> raw, cal;
+  std::fprintf(stderr, "eval-descriptors: assembling the map drive %s\n",
+               (map_dir / "drive.pcap").c_str());
+  const pipeline::AssemblyReport map_report = pipeline::assemble_stream(
+      map_dir / "drive.pcap", map_mount, &trajectory, drive_config,
+      [&](const pipeline::AssembledCloud& chunk) {
+        const auto& p = chunk.points;
+        const std::size_t n = p.x.size();
+        raw.resize(n);
+        cal.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+          raw[i] = static_cast<float>(p.intensity_raw[i]);
+          cal[i] = calibrated(p.ring[i], p.intensity_raw[i]);
+        }
+        cutter.add({p.x, p.y, p.z, raw, cal, p.t_ns});
+        // Bounded memory: places whose window closed a second before this chunk are compacted.
+        if (n > 0) {
+          cutter.flush_until(*std::min_element(p.t_ns.begin(), p.t_ns.end()) - platform::kNsPerS);
+        }
+      });
+  if (map_report.points_out == 0) throw EvalInputError("--map: the drive assembled no points");
+  const std::vector<localizer::Place> places = cutter.finish();
+  const double map_assembly_s = seconds_since(map_start_ns);
+
+  // --- Database: every place prepared once, described with each descriptor.
+  for (DescriptorRun& r : runs) {
+    r.db = std::make_unique<localizer::DescriptorDatabase>(
+        localizer::descriptor_dims(r.name.kind, features));
+    r.sets.resize(sets.size());
+  }
+  localizer::PreparedCloud prepared;
+  localizer::DescriptorBlock block;
+  std::size_t place_keypoints = 0;
+  const Eigen::Vector3d sensor_in_base = map_mount.T_base_mount.translation();
+  for (const localizer::Place& place : places) {
+    std::fprintf(stderr, "\reval-descriptors: describing place %u/%zu", place.id + 1,
+                 places.size());
+    if (place.cloud.empty()) continue;
+    const Eigen::Vector3f viewpoint = (place.T_world_base * sensor_in_base).cast<float>();
+    localizer::prepare_cloud(
+        place.cloud,
+        lut ? std::span<const float>(place.intensity_calibrated) : std::span<const float>(),
+        viewpoint, place_features, pool, prepared);
+    place_keypoints += prepared.keypoints.size();
+    for (DescriptorRun& r : runs) {
+      const int64_t t0 = platform::monotonic_ns();
+      localizer::describe(prepared, r.name.kind, r.name.intensity, place_features, pool, block);
+      r.db->add_place(block, place.id);
+      r.db_keypoints += block.rows();
+      r.db_time_s += seconds_since(t0);
+    }
+  }
+  std::fprintf(stderr, "\n");
+
+  // --- Queries: every static scan in its base frame, prepared once, each descriptor matched.
+  std::vector<localizer::Match2> matches;
+  std::size_t flagged_scans = 0;
+  for (std::size_t s = 0; s < sets.size(); ++s) {
+    const ScanSet& set = sets[s];
+    std::optional<calib::MountModel> set_mount;
+    if (fs::is_regular_file(set.dir / "mount.yaml")) {
+      set_mount = config::read_mount_yaml(set.dir / "mount.yaml");
+    }
+    for (std::size_t k = 0; k < set.scans.size(); ++k) {
+      const GroundTruthScan& g = set.scans[k];
+      std::fprintf(stderr, "\reval-descriptors: %s scan %zu/%zu", set.name.c_str(), k + 1,
+                   set.scans.size());
+      const fs::path own_mount = set.dir / (scan_stem(g.scan) + ".mount.yaml");
+      const calib::MountModel mount =
+          fs::is_regular_file(own_mount) ? config::read_mount_yaml(own_mount) : *set_mount;
+      const pipeline::Scan scan = pipeline::assemble_scan(
+          set.dir / (scan_stem(g.scan) + ".pcap"), mount, nullptr, pipeline::AssemblyConfig{});
+      if (!scan.report.ok()) ++flagged_scans;
+      const auto& p = scan.cloud.points;
+      localizer::Cloud cloud;
+      cloud.reserve(p.x.size());
+      cal.resize(p.x.size());
+      for (std::size_t i = 0; i < p.x.size(); ++i) {
+        cloud.push_back(p.x[i], p.y[i], p.z[i], static_cast<float>(p.intensity_raw[i]));
+        cal[i] = calibrated(p.ring[i], p.intensity_raw[i]);
+      }
+      const Eigen::Vector3f viewpoint = mount.T_base_mount.translation().cast<float>();
+      localizer::prepare_cloud(cloud, lut ? std::span<const float>(cal) : std::span<const float>(),
+                               viewpoint, features, pool, prepared);
+      const Eigen::Vector3d truth = g.T_world_base.translation();
+      for (DescriptorRun& r : runs) {
+        SetResult& result = r.sets[s];
+        const int64_t t0 = platform::monotonic_ns();
+        localizer::describe(prepared, r.name.kind, r.name.intensity, features, pool, block);
+        matcher.match(*r.db, block, pool, matches);
+        result.time_s += seconds_since(t0);
+        result.scans += 1;
+        result.keypoints += block.rows();
+        for (std::size_t q = 0; q < block.rows(); ++q) {
+          if (block.status(q) != localizer::FeatureStatus::kOk || !matches[q].valid()) continue;
+          const localizer::Place& matched = places[r.db->entry(matches[q].best).place_id];
+          const double d = (matched.T_world_base.translation() - truth).norm();
+          result.records.push_back({matches[q].tau(), d <= o.tp_radius_m});
+        }
+      }
+    }
+    std::fprintf(stderr, "\n");
+  }
+
+  // --- Curves, files, output.
+  const DescriptorRun* shot = nullptr;
+  for (DescriptorRun& r : runs) {
+    if (r.name.kind == DescriptorKind::kShot) shot = &r;
+    for (SetResult& result : r.sets) result.curve = localizer::precision_recall(result.records);
+  }
+  for (std::size_t s = 0; s < sets.size(); ++s) {
+    std::vector<localizer::NamedCurve> curves;
+    for (const DescriptorRun& r : runs)
+      curves.push_back({std::string(r.name.name), r.sets[s].curve});
+    localizer::write_pr_csv(out_dir / ("pr_" + sets[s].name + ".csv"), curves);
+    localizer::write_pr_png(out_dir / ("pr_" + sets[s].name + ".png"),
+                            "PRECISION-RECALL, " + sets[s].name, curves);
+  }
+  {
+    const fs::path json_path = out_dir / "results.json";
+    std::ofstream out(json_path);
+    out << results_json(runs, sets, shot, places.size(), true);
+    if (!out) throw std::runtime_error(json_path.string() + ": cannot write");
+  }
+  std::fprintf(stderr,
+               "eval-descriptors: %zu places from %llu map points (%.1f s); %zu place keypoints; "
+               "%zu flagged scans; results in %s\n",
+               places.size(), static_cast<unsigned long long>(map_report.points_out),
+               map_assembly_s, place_keypoints, flagged_scans, out_dir.c_str());
+  if (o.json) {
+    std::fputs(results_json(runs, sets, shot, places.size(), false).c_str(), stdout);
+    return;
+  }
+  std::printf("%-9s %-10s %8s %10s %12s %10s %9s %8s\n", "descr.", "set", "AUC", "rel.AUC",
+              "time/scan s", "kp/scan", "queries", "db rows");
+  for (const DescriptorRun& r : runs) {
+    for (std::size_t s = 0; s < sets.size(); ++s) {
+      const SetResult& x = r.sets[s];
+      const auto rel = shot != nullptr
+                           ? localizer::relative_auc(x.curve.auc, shot->sets[s].curve.auc)
+                           : std::nullopt;
+      char rel_text[32] = "-";
+      if (rel) std::snprintf(rel_text, sizeof rel_text, "%+.2f%%", 100.0 * *rel);
+      std::printf("%-9s %-10s %8.4f %10s %12.3f %10.1f %9zu %8zu\n",
+                  std::string(r.name.name).c_str(), sets[s].name.c_str(), x.curve.auc, rel_text,
+                  x.time_s / static_cast<double>(x.scans),
+                  static_cast<double>(x.keypoints) / static_cast<double>(x.scans), x.curve.queries,
+                  r.db->size());
+    }
+  }
+}
+
+}  // namespace
+
+void add_eval_descriptors_command(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval-descriptors",
+      "Descriptor evaluation of the ISHOT paper (Sec. IV-B, Table II, Fig. 7): the map drive is "
+      "cut into places along its trajectory (5 m apart, +-5 s of points, 0.4 m voxels), every "
+      "place and every static scan gets ISS-BR keypoints once and each descriptor (radius 7 m) "
+      "on them; every ok query descriptor is matched to its two nearest database rows (exact "
+      "Euclidean), tau = NNDR (eq. 4), true positive when the nearest row's place centre is "
+      "within 5 m of the scan's ground truth. Precision-recall over tau <= t for t = 0.5..1 "
+      "(0.01 steps, extended down to the smallest tau), AUC = trapezoid area (fractions). "
+      "Writes RESULTS_DIR/pr_<set>.csv, pr_<set>.png, results.json; exit code 2 on bad input");
+  cmd->add_option("--map", o->map,
+                  "Map folder: drive.pcap, trajectory.tum (T_world_base), mount.yaml")
+      ->required();
+  cmd->add_option(
+         "--scans", o->scans,
+         "Scan set folders (each: scan_NNN.pcap, ground_truth.csv, and scan_NNN.mount.yaml "
+         "or else the set's mount.yaml); the folder name is the set's key")
+      ->required()
+      ->expected(1, -1);
+  cmd->add_option("--descriptors", o->descriptors,
+                  "Comma-separated, from shot, ishot, ishot-c, fpfh, usc")
+      ->capture_default_str();
+  cmd->add_option("--intensity", o->intensity,
+                  "Intensity LUT YAML (ishot calibrate-intensity --out) for ishot-c's calibrated "
+                  "intensity; required when ishot-c is evaluated");
+  cmd->add_option("--threads", o->threads,
+                  "Worker threads for description and matching (default: the machine's cores)")
+      ->capture_default_str();
+  cmd->add_option("--tp-radius-m", o->tp_radius_m,
+                  "True positive: matched place centre within this distance of the ground truth "
+                  "[m] (paper: 5)")
+      ->capture_default_str();
+  cmd->add_option("--out", o->out, "Results folder (created)")->required();
+  cmd->add_flag("--json", o->json,
+                "Print {\"descriptors\": {NAME: {SET: {auc, rel_auc_vs_shot, time_per_scan_s, "
+                "curve: [[recall, precision, tau], ...]}}}} on stdout instead of the table");
+  cmd->callback([o] {
+    try {
+      run(*o);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "\nishot eval-descriptors: error: %s\n", e.what());
+      throw CLI::RuntimeError(2);
+    }
+  });
+}
+
+}  // namespace ishot::tools
