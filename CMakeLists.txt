@@ -27,6 +27,21 @@ pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 
+# PCL is a reference only (tests/pcl cross-checks and bench/bench_features_pcl), never a product
+# dependency: no library links it, and its include/link flags stay on those targets.
+option(ISHOT_PCL_CHECKS "Build the PCL cross-checks and the PCL bench when PCL is installed" ON)
+if(ISHOT_PCL_CHECKS)
+  # features pulls in pcl_2d, whose optional VTK fails to configure on Debian 12 (VTK::mpi wants
+  # MPI::MPI_C); none of our PCL components needs VTK, so PCL does not look for it.
+  set(CMAKE_DISABLE_FIND_PACKAGE_VTK ON)
+  find_package(PCL 1.12 QUIET COMPONENTS common kdtree search features keypoints filters)
+  unset(CMAKE_DISABLE_FIND_PACKAGE_VTK)
+  if(NOT PCL_FOUND)
+    message(STATUS "PCL >= 1.12 not found: the PCL cross-checks and the PCL bench are skipped "
+                   "(apt-get install libpcl-dev)")
+  endif()
+endif()
+
 if(ISHOT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   # GCC 12 with sanitizers at -O2 reports false -Wmaybe-uninitialized inside Boost.Optional

@@ -43,3 +43,20 @@ endif()
 if(TARGET ishot::sim_scenario)
   ishot_add_tests(sim/scenario DEPS ishot::sim_scenario)
 endif()
+
+# Cross-checks against PCL (a reference, not a dependency): each tests/pcl/*_test.cpp its own
+# executable. PCL's headers are SYSTEM so our warning flags do not apply to them.
+if(PCL_FOUND AND ISHOT_PCL_CHECKS)
+  file(GLOB pcl_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pcl/*_test.cpp)
+  foreach(source ${pcl_test_sources})
+    get_filename_component(name ${source} NAME_WE)
+    add_executable(${name} ${source})
+    target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    target_compile_definitions(${name} PRIVATE ${PCL_DEFINITIONS})
+    target_link_libraries(${name} PRIVATE ishot_test_support ishot::localizer_features
+                                          ${PCL_LIBRARIES})
+    ishot_target_defaults(${name})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+      PROPERTIES ENVIRONMENT "ISHOT_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  endforeach()
+endif()
