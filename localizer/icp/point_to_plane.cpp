@@ -66,6 +66,7 @@ void validate(const IcpConfig& c) {
   require(c.degeneracy_ratio >= 0.0 && c.degeneracy_ratio < 1.0,
           "degeneracy_ratio must be in [0, 1)");
   require(c.accept_residual_m2 >= 0.0, "accept_residual_m2 must be >= 0");
+  require(c.accept_fitness_m2 >= 0.0, "accept_fitness_m2 must be >= 0");
   require(c.accept_inlier_ratio >= 0.0 && c.accept_inlier_ratio <= 1.0,
           "accept_inlier_ratio must be in [0, 1]");
 }
@@ -249,7 +250,8 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
       total.finite > 0 ? total.fitness_sum_m2 / static_cast<double>(total.finite) : 0.0;
   result.inlier_ratio = static_cast<double>(total.inliers) / static_cast<double>(n);
   result.accepted = result.converged && result.residual_m2 <= config_.accept_residual_m2 &&
-                    result.inlier_ratio >= config_.accept_inlier_ratio;
+                    result.inlier_ratio >= config_.accept_inlier_ratio &&
+                    result.fitness_m2 <= config_.accept_fitness_m2;
   return result;
 }
 

@@ -1,5 +1,5 @@
 #pragma once
-// Point-to-plane ICP (Chen and Medioni 1992; paper Sec. III-F: fine registration of the scan's
+// Point-to-plane ICP (Chen and Medioni 1992; paper Sec. IV-F: fine registration of the scan's
 // voxel cloud against the candidate place, accepted below an error threshold). Gauss-Newton on
 // SE(3) with the 6x6 normal equations, the increment taken about the source centroid
 // (conditioning), Geman-McClure weights, a correspondence gate that shrinks from coarse to fine,
@@ -7,9 +7,9 @@
 // counted.
 //
 // Frames: source points are in the source frame, target points/normals in the target frame; the
-// result T_target_source maps source points into the target frame. Residual (docs/icp.md): the
-// MEAN squared point-to-plane distance of the inliers at the final pose (m^2); the paper's
-// eps_ICP = 7 m^2 is a sum/fitness on its own data, see docs/icp.md for how they relate.
+// result T_target_source maps source points into the target frame. residual_m2 is the MEAN
+// squared point-to-plane distance of the inliers at the returned pose; the paper's eps_ICP =
+// 7 m^2 "sum of squared distance" matches PCL's fitness score (fitness_m2), see docs/icp.md.
 //
 // Deterministic: the source is split into fixed chunks whose partial sums are reduced in chunk
 // order, so any pool size gives the same pose bit for bit. An aligner is not thread-safe (one
@@ -34,11 +34,14 @@ struct IcpConfig {
   float gate_decay = 0.7f;                  // in (0, 1]
   double convergence_translation_m = 1e-4;  // stop when the step is below both (at the fine gate)
   double convergence_rotation_rad = 1e-5;
-  int min_correspondences = 50;      // fewer inliers -> kTooFewCorrespondences
-  float robust_kernel_m = 0.3f;      // Geman-McClure scale c: w = c^4 / (c^2 + r^2)^2
-  double degeneracy_ratio = 1e-3;    // eigenvalue / inliers below this = unconstrained
-  double accept_residual_m2 = 0.02;  // accepted: converged, residual_m2 below this ...
-  double accept_inlier_ratio = 0.3;  // ... and at least this share of source points inliers
+  int min_correspondences = 50;    // fewer inliers -> kTooFewCorrespondences
+  float robust_kernel_m = 0.3f;    // Geman-McClure scale c: w = c^4 / (c^2 + r^2)^2
+  double degeneracy_ratio = 1e-3;  // eigenvalue / inliers below this = unconstrained
+  // accepted = converged && residual_m2 <= accept_residual_m2 && inlier_ratio >=
+  // accept_inlier_ratio && fitness_m2 <= accept_fitness_m2 (docs/icp.md: measured margins).
+  double accept_residual_m2 = 0.02;
+  double accept_inlier_ratio = 0.3;
+  double accept_fitness_m2 = 7.0;  // the paper's eps_ICP (Sec. V-C), read as PCL's fitness score
 };
 
 enum class IcpStatus : uint8_t {
@@ -51,7 +54,7 @@ struct IcpResult {
   Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();
   IcpStatus status = IcpStatus::kTooFewCorrespondences;
   bool converged = false;           // status == kConverged
-  bool accepted = false;            // converged && residual/inlier thresholds met (config)
+  bool accepted = false;            // see the accept_* fields of IcpConfig
   double residual_m2 = 0.0;         // mean squared point-to-plane distance of inliers (0 if none)
   double residual_sum_m2 = 0.0;     // the same, summed (the paper's "sum of squared distance")
   double fitness_m2 = 0.0;          // mean squared point-to-point NN distance of ALL finite source
