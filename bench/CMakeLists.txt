@@ -1,5 +1,6 @@
 # benchmarks: bench_*.cpp, each a Google Benchmark executable
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+list(FILTER bench_sources EXCLUDE REGEX "bench_features_pcl\\.cpp$")  # needs PCL, see below
 foreach(source ${bench_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
@@ -11,3 +12,17 @@ foreach(source ${bench_sources})
   endif()
   ishot_target_defaults(${name})
 endforeach()
+
+# Ours vs PCL, side by side (PCL is a reference only). OpenMP for PCL's header-only
+# ISSKeypoint3D threads; the *OMP features come precompiled with OpenMP in libpcl_features.
+if(PCL_FOUND AND ISHOT_PCL_CHECKS)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  add_executable(bench_features_pcl bench_features_pcl.cpp)
+  target_include_directories(bench_features_pcl PRIVATE ${PROJECT_SOURCE_DIR})
+  target_include_directories(bench_features_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(bench_features_pcl PRIVATE ${PCL_DEFINITIONS}
+    ISHOT_SHARED_DATA_DEFAULT="${ISHOT_SHARED_DATA}")
+  target_link_libraries(bench_features_pcl PRIVATE ishot::localizer_features ${PCL_LIBRARIES}
+                                                   OpenMP::OpenMP_CXX)
+  ishot_target_defaults(bench_features_pcl)
+endif()
