@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -113,6 +114,13 @@ struct SetResult {
   std::size_t keypoints = 0;  // summed over scans
   double time_s = 0.0;        // description + matching, summed over scans
   localizer::PrCurve curve;
+  struct PerScan {
+    int scan = 0;
+    std::size_t reachable_places = 0;  // place centres within the TP radius: 0 = no TP possible
+    double nearest_place_m = 0.0;
+    std::size_t queries = 0, true_positives = 0;  // at tau <= 1
+  };
+  std::vector<PerScan> per_scan;
 };
 
 struct DescriptorRun {
@@ -160,6 +168,16 @@ std::string results_json(const std::vector<DescriptorRun>& runs, const std::vect
         j += ", \"queries\": " + std::to_string(r.curve.queries);
         j += ", \"true_positives\": " + std::to_string(r.curve.true_positives);
         j += ", \"db_size\": " + std::to_string(run.db->size());
+        j += ", \"per_scan\": [";
+        for (std::size_t k = 0; k < r.per_scan.size(); ++k) {
+          const auto& x = r.per_scan[k];
+          j += (k == 0 ? "{" : ", {") + std::string("\"scan\": ") + std::to_string(x.scan) +
+               ", \"reachable_places\": " + std::to_string(x.reachable_places) +
+               ", \"nearest_place_m\": " + number(x.nearest_place_m) +
+               ", \"queries\": " + std::to_string(x.queries) +
+               ", \"true_positives\": " + std::to_string(x.true_positives) + "}";
+        }
+        j += "]";
       }
       j += ", \"curve\": [";
       for (std::size_t k = 0; k < r.curve.points.size(); ++k) {
@@ -360,6 +378,13 @@ void run(const Options& o) {
       localizer::prepare_cloud(cloud, lut ? std::span<const float>(cal) : std::span<const float>(),
                                viewpoint, features, pool, prepared);
       const Eigen::Vector3d truth = g.T_world_base.translation();
+      std::size_t reachable = 0;
+      double nearest_m = std::numeric_limits<double>::infinity();
+      for (const localizer::Place& place : places) {
+        const double d = (place.T_world_base.translation() - truth).norm();
+        reachable += d <= o.tp_radius_m ? 1 : 0;
+        nearest_m = std::min(nearest_m, d);
+      }
       for (DescriptorRun& r : runs) {
         SetResult& result = r.sets[s];
         const int64_t t0 = platform::monotonic_ns();
@@ -368,12 +393,16 @@ void run(const Options& o) {
         result.time_s += seconds_since(t0);
         result.scans += 1;
         result.keypoints += block.rows();
+        SetResult::PerScan mine{g.scan, reachable, nearest_m, 0, 0};
         for (std::size_t q = 0; q < block.rows(); ++q) {
           if (block.status(q) != localizer::FeatureStatus::kOk || !matches[q].valid()) continue;
           const localizer::Place& matched = places[r.db->entry(matches[q].best).place_id];
           const double d = (matched.T_world_base.translation() - truth).norm();
           result.records.push_back({matches[q].tau(), d <= o.tp_radius_m});
+          mine.queries += 1;
+          mine.true_positives += d <= o.tp_radius_m ? 1 : 0;
         }
+        result.per_scan.push_back(mine);
       }
     }
     std::fprintf(stderr, "\n");
