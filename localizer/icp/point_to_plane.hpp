@@ -36,7 +36,7 @@ struct IcpConfig {
   double convergence_rotation_rad = 1e-5;
   int min_correspondences = 50;    // fewer inliers -> kTooFewCorrespondences
   float robust_kernel_m = 0.3f;    // Geman-McClure scale c: w = c^4 / (c^2 + r^2)^2
-  double degeneracy_ratio = 1e-3;  // eigenvalue / inliers below this = unconstrained
+  double degeneracy_ratio = 1e-3;  // eigenvalue / (sum of weights) below this = not moved
   // accepted = converged && residual_m2 <= accept_residual_m2 && inlier_ratio >=
   // accept_inlier_ratio && fitness_m2 <= accept_fitness_m2 (docs/icp.md: measured margins).
   double accept_residual_m2 = 0.02;
@@ -47,7 +47,7 @@ struct IcpConfig {
 enum class IcpStatus : uint8_t {
   kConverged,              // step below the convergence thresholds at the fine gate
   kMaxIterations,          // ran out of iterations; pose is the last iterate
-  kTooFewCorrespondences,  // fewer than min_correspondences inliers; pose is the last good one
+  kTooFewCorrespondences,  // fewer than min_correspondences inliers; pose where that happened
 };
 
 struct IcpResult {
@@ -75,9 +75,10 @@ class PointToPlaneIcp {
   PointToPlaneIcp& operator=(const PointToPlaneIcp&) = delete;
 
   // `target_search` must index `target`; `target_normals` parallel to it (invalid ones skipped).
-  IcpResult align(const Cloud& source, const Cloud& target, const Normals& target_normals,
-                  const NeighborSearch& target_search,
-                  const Eigen::Isometry3d& initial_T_target_source, platform::WorkerPool& pool);
+  [[nodiscard]] IcpResult align(const Cloud& source, const Cloud& target,
+                                const Normals& target_normals, const NeighborSearch& target_search,
+                                const Eigen::Isometry3d& initial_T_target_source,
+                                platform::WorkerPool& pool);
 
   [[nodiscard]] const IcpConfig& config() const noexcept { return config_; }
 

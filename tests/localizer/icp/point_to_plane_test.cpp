@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include "localizer/features/normals.hpp"
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
 #include "tests/support/counting_allocator.hpp"
@@ -264,6 +265,48 @@ TEST(PointToPlaneIcp, SinglePlaneMovesOnlyTheConstrainedDirections) {
   const Eigen::Vector3d x0 = start.linear().col(0), x1 = r.T_target_source.linear().col(0);
   const double yaw0 = std::atan2(x0.y(), x0.x()), yaw1 = std::atan2(x1.y(), x1.x());
   EXPECT_LT(std::abs(yaw1 - yaw0), 0.05 * kDeg);
+}
+
+// The same with a rough plane: +-2 cm of height noise on both clouds and normals estimated from
+// the target (localizer/features/normals.hpp). Noisy normals give the in-plane directions small
+// but non-zero curvature in the cost; a plain solve of the 6x6 system would follow that noise
+// along x, y and yaw (with degeneracy_ratio = 0 this test fails: the centroid slides by
+// decimetres), the projected step does not.
+TEST(PointToPlaneIcp, RoughPlaneWithEstimatedNormalsDoesNotDriftInThePlane) {
+  Pools pools;
+  uint32_t state = 12345u;
+  const auto noise_m = [&state] {  // deterministic uniform in [-0.02, 0.02] m
+    state = state * 1664525u + 1013904223u;
+    return 0.04 * (static_cast<double>(state >> 8) / 16777216.0 - 0.5);
+  };
+  Scene target;
+  target.add_rect({-10, -10, 0}, Eigen::Vector3d::UnitX(), 20, Eigen::Vector3d::UnitY(), 20, 0.3,
+                  0.0);
+  for (float& z : target.cloud.z) z = static_cast<float>(noise_m());
+  const NeighborSearch search(target.cloud);
+  Normals normals;
+  estimate_normals(target.cloud, search, {0.0f, 0.0f, 10.0f}, {}, pools.two, normals);
+  Scene plane;
+  plane.add_rect({-6, -6, 0}, Eigen::Vector3d::UnitX(), 12, Eigen::Vector3d::UnitY(), 12, 0.3, 0.5);
+  for (float& z : plane.cloud.z) z = static_cast<float>(noise_m());
+  const Eigen::Isometry3d start = make_pose({0.3, -0.2, 0.2}, {0, 0, 1}, 4.0 * kDeg) *
+                                  make_pose({0, 0, 0}, {1, 1, 0}, 3 * kDeg);
+  PointToPlaneIcp icp;
+  const IcpResult r = icp.align(plane.cloud, target.cloud, normals, search, start, pools.two);
+  EXPECT_TRUE(r.converged);
+  EXPECT_EQ(r.degenerate_dofs, 3);
+  // On the plane: mean height within 2 mm, tilt (the source z axis) within 0.1 deg.
+  double mean_z = 0.0;
+  for (std::size_t i = 0; i < plane.cloud.size(); ++i) {
+    mean_z += (r.T_target_source * plane.cloud.point(i).cast<double>()).z();
+  }
+  mean_z /= static_cast<double>(plane.cloud.size());
+  EXPECT_LT(std::abs(mean_z), 2e-3);
+  EXPECT_LT(std::acos(std::min(1.0, r.T_target_source.linear().col(2).z())), 0.1 * kDeg);
+  const Eigen::Vector3d c0 = start.translation(), c1 = r.T_target_source.translation();
+  EXPECT_LT((c1 - c0).head<2>().norm(), 0.01);
+  const Eigen::Vector3d x0 = start.linear().col(0), x1 = r.T_target_source.linear().col(0);
+  EXPECT_LT(std::abs(std::atan2(x1.y(), x1.x()) - std::atan2(x0.y(), x0.x())), 0.05 * kDeg);
 }
 
 TEST(PointToPlaneIcp, SourceOutOfRangeIsNotConvergedAndHasNoNaN) {
