@@ -25,14 +25,17 @@
 namespace ishot::localizer {
 
 struct GroupingConfig {
-  float consensus_resolution_m = 7.0f;  // pairwise-distance tolerance (paper: 7 m; see docs)
-  int min_cluster_size = 8;             // paper V-C; also the minimum inlier count
-  int max_seeds = 32;                   // clusters grown, best descriptor distances first
-  int max_correspondences = 2048;       // the best this many are used; sizes the scratch
-  float inlier_distance_m = 0.6f;       // residual ||T s - m|| of an inlier (ISS NMS radius / 2)
-  int sample_members = 7;               // triples among a cluster's best this many members
-  int refit_iterations = 5;             // inlier refits of the best hypothesis of a cluster
-  float min_spread_m = 0.5f;            // inliers' 2nd principal std dev; below: degenerate
+  // Pairwise-distance tolerance. The paper's 7 m (V-C) works too but only lets more wrong
+  // correspondences into the clusters; 2 x inlier_distance_m is the largest discrepancy two
+  // inliers can have, so it loses none. See docs/verification.md.
+  float consensus_resolution_m = 1.2f;
+  int min_cluster_size = 8;        // paper V-C; also the minimum inlier count
+  int max_seeds = 32;              // clusters grown, best descriptor distances first
+  int max_correspondences = 2048;  // the best this many are used; sizes the scratch
+  float inlier_distance_m = 0.6f;  // residual ||T s - m|| of an inlier: half the ISS NMS radius
+  int sample_members = 7;          // triples among a cluster's best this many members
+  int refit_iterations = 5;        // inlier refits of the best hypothesis of a cluster
+  float min_spread_m = 0.5f;       // inliers' 2nd principal std dev; below: degenerate
 };
 
 enum class GroupingStatus : uint8_t {

@@ -4,12 +4,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <ctime>
 #include <numeric>
 #include <random>
 #include <stdexcept>
 #include <vector>
 
 #include <Eigen/Geometry>
+
+#include "platform/thread.hpp"
+#include "platform/worker_pool.hpp"
+#include "tests/support/counting_allocator.hpp"
 
 namespace ishot::localizer {
 namespace {
@@ -264,6 +270,72 @@ TEST(ConsistencyGrouping, OneToOneAndTruncation) {
   config.consensus_resolution_m = 0.5f;
   r = run(config, scene);
   EXPECT_FALSE(r.found());
+}
+
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+// The cost of one candidate at the brief's size: 300 scan x 350 place SHOT rows, 30% right.
+TEST(ConsistencyGrouping, CandidateCostAt300x350) {
+  platform::ThreadFactory factory;
+  platform::WorkerPool pool(factory, {.workers = 1});
+  std::mt19937 rng(71);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  DescriptorBlock scan(300, kShotDims), place(350, kShotDims);
+  for (std::size_t r = 0; r < 300; ++r) {
+    for (float& v : scan.row(r)) v = u(rng);
+  }
+  for (std::size_t r = 0; r < 350; ++r) {
+    for (float& v : place.row(r)) v = u(rng);
+  }
+  const Eigen::Isometry3d T = make_transform(-60.0, 1.0, 0.5, {4.0, -2.0, 0.3});
+  const Scene scene = make_scene(T, 90, 210, 0.1, 72);
+  for (const int k : {1, 4}) {
+    std::vector<Correspondence> matched;
+    constexpr int kRepeats = 10;
+    const double c0 = cpu_ms();
+    for (int i = 0; i < kRepeats; ++i) {
+      find_correspondences(scan, place, {.neighbors = k}, pool, matched);
+    }
+    const double match_ms = (cpu_ms() - c0) / kRepeats;
+    ASSERT_EQ(matched.size(), 300u * static_cast<std::size_t>(k));
+    // The scene's correspondences, with k - 1 extra wrong ones per scan keypoint.
+    std::vector<Correspondence> correspondences = scene.correspondences;
+    std::uniform_int_distribution<uint32_t> pick(0, static_cast<uint32_t>(scene.target.size() - 1));
+    for (int extra = 1; extra < k; ++extra) {
+      for (uint32_t q = 0; q < 300; ++q) correspondences.push_back({q, pick(rng), 1.0f + u(rng)});
+    }
+    ConsistencyGrouping grouping({});
+    GroupingResult r;
+    const double c1 = cpu_ms();
+    for (int i = 0; i < kRepeats; ++i) {
+      grouping.run(scene.source, scene.target, correspondences, r);
+    }
+    const double group_ms = (cpu_ms() - c1) / kRepeats;
+    std::printf(
+        "300 x 350 keypoints, k=%d: correspondences %.2f ms CPU, grouping of %zu: %.2f ms "
+        "CPU, %zu inliers\n",
+        k, match_ms, correspondences.size(), group_ms, r.inliers.size());
+    ASSERT_TRUE(r.found());
+    EXPECT_LT((r.T_target_source.translation() - T.translation()).norm(), 0.1);
+    EXPECT_GE(r.inliers.size(), 85u);
+  }
+}
+
+TEST(ConsistencyGrouping, RunDoesNotAllocateOnceInliersHaveGrown) {
+  const Eigen::Isometry3d T = make_transform(33.0, 0.0, 1.0, {2.0, 2.0, 0.0});
+  const Scene scene = make_scene(T, 40, 200, 0.1, 81);
+  ConsistencyGrouping grouping({});
+  GroupingResult r;
+  grouping.run(scene.source, scene.target, scene.correspondences, r);
+  ASSERT_TRUE(r.found());
+  const uint64_t before = g_allocations.load();
+  for (int i = 0; i < 3; ++i) grouping.run(scene.source, scene.target, scene.correspondences, r);
+  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_TRUE(r.found());
 }
 
 TEST(ConsistencyGrouping, RejectsBadConfigAndIndices) {

@@ -11,6 +11,7 @@
 
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
+#include "tests/support/counting_allocator.hpp"
 
 namespace ishot::localizer {
 namespace {
@@ -142,6 +143,18 @@ TEST(Correspondences, IndependentOfThreadCount) {
     EXPECT_EQ(one[i].query, two[i].query);
     EXPECT_EQ(one[i].target, two[i].target);
     EXPECT_EQ(one[i].descriptor_dist, two[i].descriptor_dist);  // bit for bit
+  }
+}
+
+TEST(Correspondences, RepeatedCallDoesNotAllocate) {
+  Pools pools;
+  const DescriptorBlock a = random_block(50, kShotDims, 9), b = random_block(60, kShotDims, 10);
+  std::vector<Correspondence> out;
+  find_correspondences(a, b, {.neighbors = 4, .max_nndr = 0.95f}, pools.two, out);
+  for (platform::WorkerPool* pool : {&pools.one, &pools.two}) {
+    const uint64_t before = g_allocations.load();
+    find_correspondences(a, b, {.neighbors = 4, .max_nndr = 0.95f}, *pool, out);
+    EXPECT_EQ(g_allocations.load(), before);
   }
 }
 

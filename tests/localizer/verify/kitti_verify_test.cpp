@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <string>
 #include <utility>
@@ -81,8 +82,15 @@ void describe_scan(const std::filesystem::path& dir, const std::string& frame, f
 struct Timed {
   GroupingResult result;
   std::size_t correspondences = 0;
-  double match_ms = 0, group_ms = 0;  // mean over the repeats
+  double match_ms = 0, group_ms = 0;          // wall clock, mean over the repeats
+  double match_cpu_ms = 0, group_cpu_ms = 0;  // process CPU time (all workers), mean
 };
+
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
 
 Timed verify(const Described& scan, const Described& place, int k, const GroupingConfig& config,
              platform::WorkerPool& pool, int repeats = 1) {
@@ -92,12 +100,17 @@ Timed verify(const Described& scan, const Described& place, int k, const Groupin
   ConsistencyGrouping grouping(config);
   for (int rep = 0; rep < repeats; ++rep) {
     const auto t0 = Clock::now();
+    const double c0 = cpu_ms();
     find_correspondences(scan.shot, place.shot, {.neighbors = k}, pool, correspondences);
     const auto t1 = Clock::now();
+    const double c1 = cpu_ms();
     grouping.run(scan.positions, place.positions, correspondences, out.result);
     const auto t2 = Clock::now();
+    const double c2 = cpu_ms();
     out.match_ms += std::chrono::duration<double, std::milli>(t1 - t0).count() / repeats;
     out.group_ms += std::chrono::duration<double, std::milli>(t2 - t1).count() / repeats;
+    out.match_cpu_ms += (c1 - c0) / repeats;
+    out.group_cpu_ms += (c2 - c1) / repeats;
   }
   out.correspondences = correspondences.size();
   return out;
@@ -159,15 +172,17 @@ TEST(KittiVerify, TimePerCandidate) {
       T_world_velo(dir, "000000").inverse() * T_world_velo(dir, "000001");
   for (const int k : {1, 4}) {
     for (platform::WorkerPool* pool : {&one, &two}) {
-      const Timed t = verify(scan, place, k, {}, *pool, 10);
+      const Timed t = verify(scan, place, k, {}, *pool, 20);
       const GroupingResult& r = t.result;
       std::printf(
           "%zu x %zu keypoints, k=%d, %d worker(s): %zu correspondences, %s, %zu inliers, "
-          "error %.3f m %.3f deg; correspondences %.2f ms, grouping %.2f ms per candidate\n",
+          "error %.3f m %.3f deg; per candidate: correspondences %.2f ms (CPU %.2f ms), "
+          "grouping %.2f ms (CPU %.2f ms)\n",
           scan.positions.size(), place.positions.size(), k, pool->size(), t.correspondences,
           to_string(r.status), r.inliers.size(),
           (r.T_target_source.translation() - T_gt.translation()).norm(),
-          rotation_error_deg(r.T_target_source, T_gt), t.match_ms, t.group_ms);
+          rotation_error_deg(r.T_target_source, T_gt), t.match_ms, t.match_cpu_ms, t.group_ms,
+          t.group_cpu_ms);
       ASSERT_TRUE(r.found());
       EXPECT_LT((r.T_target_source.translation() - T_gt.translation()).norm(), 0.3);
       EXPECT_LT(rotation_error_deg(r.T_target_source, T_gt), 2.0);
