@@ -13,6 +13,7 @@ void add_assemble_command(CLI::App& app);
 void add_calibrate_intensity_command(CLI::App& app);
 void add_eval_calibration_command(CLI::App& app);
 void add_plot_calibration_command(CLI::App& app);
+void add_plot_model_command(CLI::App& app);
 void add_eval_descriptors_command(CLI::App& app);
 
 }  // namespace ishot::tools

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   ishot::tools::add_calibrate_intensity_command(app);
   ishot::tools::add_eval_calibration_command(app);
   ishot::tools::add_plot_calibration_command(app);
+  ishot::tools::add_plot_model_command(app);
   ishot::tools::add_eval_descriptors_command(app);
   try {
     app.parse(argc, argv);

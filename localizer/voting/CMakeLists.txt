@@ -8,4 +8,4 @@ file(GLOB VOTING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 ishot_library(localizer_voting
   SOURCES ${VOTING_SOURCES}
   DEPS ishot::localizer_match ishot::platform Eigen3::Eigen
-  PRIVATE_DEPS yaml-cpp)
+  PRIVATE_DEPS yaml-cpp ishot::report)  # model_plot.cpp draws Fig. 4 through report/

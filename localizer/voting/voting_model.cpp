@@ -56,19 +56,22 @@ Evaluated evaluate(std::span<const double> d_m, std::span<const double> cdf, dou
   return out;
 }
 
-// Empirical CDF at (at most) max_points quantiles of the sorted distances, plotting position
-// (r + 0.5) / n so that the points are unbiased for a continuous distribution.
-void empirical_cdf(std::vector<double> sorted, int max_points, std::vector<double>& x,
-                   std::vector<double>& y) {
+// Empirical CDF F(x) = #(d < x) / n on the regular grid x = 0, step, 2 step, .. d_max, as the
+// paper's Fig. 4 evaluates it (every 5 m). A grid rather than the sample quantiles, so that the
+// long flat tail, whose level is what fixes lambda, weighs in even when few votes lie there.
+void empirical_cdf(std::vector<double> sorted, double step_m, double d_max_m,
+                   std::vector<double>& x, std::vector<double>& y) {
   std::sort(sorted.begin(), sorted.end());
-  const std::size_t n = sorted.size();
-  const std::size_t m = std::min<std::size_t>(n, static_cast<std::size_t>(max_points));
+  const double n = static_cast<double>(sorted.size());
   x.clear();
   y.clear();
-  for (std::size_t j = 0; j < m; ++j) {
-    const std::size_t r = (2 * j + 1) * n / (2 * m);  // floor((j + 0.5) n / m)
-    x.push_back(sorted[r]);
-    y.push_back((static_cast<double>(r) + 0.5) / static_cast<double>(n));
+  const auto steps = static_cast<std::size_t>(std::ceil(d_max_m / step_m - 1e-9));
+  for (std::size_t k = 0; k <= steps; ++k) {
+    const double at = std::min(static_cast<double>(k) * step_m, d_max_m);
+    x.push_back(at);
+    y.push_back(
+        static_cast<double>(std::lower_bound(sorted.begin(), sorted.end(), at) - sorted.begin()) /
+        n);
   }
 }
 
@@ -204,7 +207,9 @@ VotingModel fit_voting_model(const std::vector<std::vector<double>>& distances_m
     throw E("fit: " + std::to_string(distances_m.size()) + " distance bins for " +
             std::to_string(config.tau_edges.size()) + " tau edges");
   }
-  if (config.max_cdf_points < 2) throw E("fit: max_cdf_points must be >= 2");
+  if (!(config.cdf_step_m > 0.0) || !std::isfinite(config.cdf_step_m)) {
+    throw E("fit: cdf_step_m must be > 0");
+  }
   VotingModel model;
   model.d_max_m = config.d_max_m;
   if (model.d_max_m <= 0.0) {
@@ -219,7 +224,8 @@ VotingModel fit_voting_model(const std::vector<std::vector<double>>& distances_m
     VotingBin bin{.tau_max = config.tau_edges[k], .lambda = 0.0, .sigma_m = 10.0};
     bin.votes = distances_m[k].size();
     if (bin.votes >= static_cast<uint64_t>(std::max(config.min_votes_per_bin, 1))) {
-      empirical_cdf(distances_m[k], config.max_cdf_points, x, y);
+      if (model.d_max_m / config.cdf_step_m > 1e6) throw E("fit: cdf_step_m too small for d_max");
+      empirical_cdf(distances_m[k], config.cdf_step_m, model.d_max_m, x, y);
       const MixtureFit fit = fit_mixture_cdf(x, y, model.d_max_m, config);
       bin.lambda = fit.lambda;
       bin.sigma_m = fit.sigma_m;

@@ -4,7 +4,8 @@
 //   p(d) = lambda * HN(d; sigma) + (1 - lambda) * U(0, d_max),  HN = sqrt(2/pi)/sigma e^(-d^2/2s^2)
 // and lambda, sigma are fitted by least squares on the CDF
 //   F(d) = lambda * erf(d / (sigma sqrt 2)) + (1 - lambda) * min(d / d_max, 1)
-// against the empirical CDF of training votes, as the paper does. Units: metres.
+// against the empirical CDF of training votes on a regular distance grid, as the paper does
+// (Fig. 4 lower: every 5 m). Units: metres.
 // Fit: for a fixed sigma the best lambda is linear least squares (closed form, clamped); sigma is
 // a log-spaced grid then golden-section refinement: deterministic, no random start.
 // Setup-time code: allocates; throws VotingModelError with the field and the reason.
@@ -56,7 +57,7 @@ struct FitConfig {
   std::vector<double> tau_edges{kPaperTauEdges.begin(), kPaperTauEdges.end()};
   double d_max_m = 0.0;        // uniform support; <= 0: the largest training distance
   int min_votes_per_bin = 10;  // fewer: the bin gets lambda 0 (all votes treated as random)
-  int max_cdf_points = 1000;   // empirical CDF evaluated at this many quantiles (fewer votes: all)
+  double cdf_step_m = 1.0;     // empirical CDF evaluated every this many m, 0..d_max (paper: 5)
   double sigma_min_m = 0.1, sigma_max_m = 200.0;  // search range of sigma
   double lambda_max = 0.999;  // keeps a random-vote floor: one vote never rules a place out
 };

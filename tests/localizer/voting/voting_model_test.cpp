@@ -136,6 +136,19 @@ TEST(VotingModel, FitRecoversLambdaAndSigmaFromMixtureSamples) {
   }
 }
 
+// Few votes in the tail (200 votes, lambda 0.95: about 10 uniform ones spread over 410 m): the
+// CDF on the regular grid still pins lambda through the plateau level (within 0.03).
+TEST(VotingModel, FewVotesStillGiveThePlateauLevel) {
+  FitConfig config;
+  config.d_max_m = 410.0;
+  const VotingModel model =
+      fit_voting_model(votes_at(0.1, sample_mixture(0.95, 5.0, 410.0, 200, 4)), config);
+  std::printf("200 votes (true 0.95, 5 m): lambda %.4f sigma %.3f\n", model.bins[0].lambda,
+              model.bins[0].sigma_m);
+  EXPECT_NEAR(model.bins[0].lambda, 0.95, 0.03);
+  EXPECT_NEAR(model.bins[0].sigma_m, 5.0, 1.0);
+}
+
 TEST(VotingModel, DMaxDefaultsToTheLargestTrainingDistance) {
   const std::vector<double> d = sample_mixture(0.5, 5.0, 250.0, 2000, 3);
   FitConfig config;
