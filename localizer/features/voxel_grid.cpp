@@ -14,15 +14,21 @@ namespace {
 constexpr int kRadixBits = 11;  // 2048 counters fit in L1; 3 passes cover 33-bit keys
 constexpr std::size_t kRadixSize = std::size_t{1} << kRadixBits;
 
-bool finite_point(const Cloud& c, std::size_t i) noexcept {
-  return std::isfinite(c.x[i]) && std::isfinite(c.y[i]) && std::isfinite(c.z[i]) &&
-         std::isfinite(c.intensity[i]);
+// Leaf coordinate along one axis: floor(v / leaf) of the double quotient. Division (not
+// multiplication by 1/leaf) keeps v == k * leaf exactly on leaf k, and is exact enough for any
+// float coordinate. Throws when the leaf index leaves int64 with margin.
+[[noreturn]] [[gnu::noinline, gnu::cold]] void throw_too_large() {
+  throw std::invalid_argument(
+      "voxelize: coordinates too large for leaf_size_m (leaf index beyond 4e18)");
 }
-
-// Leaf coordinate along one axis. Division (not multiplication by 1/leaf) in double keeps
-// x == k * leaf exactly on leaf k, and is exact enough for any float coordinate.
-int64_t leaf_of(float v, double leaf) noexcept {
-  return static_cast<int64_t>(std::floor(static_cast<double>(v) / leaf));
+// floor(v / leaf) within int64: a truncation corrected for negative quotients (std::floor is a
+// library call without SSE4.1).
+inline int64_t leaf_of(float v, double leaf) {
+  constexpr double kMaxLeafCoordinate = 4.0e18;
+  const double q = static_cast<double>(v) / leaf;
+  if (std::fabs(q) > kMaxLeafCoordinate) throw_too_large();
+  const auto t = static_cast<int64_t>(q);
+  return t - static_cast<int64_t>(static_cast<double>(t) > q);  // branch-free: signs are random
 }
 
 // Stable LSD radix sort of (keys, order) by key, `bits` significant key bits. The result ends in
@@ -52,6 +58,93 @@ void radix_sort(std::vector<uint64_t>& keys, std::vector<uint32_t>& order,
   }
 }
 
+// The leaves met so far: coordinates, sums and point counts in arrays of the scratch, found by an
+// open-addressing hash table of leaf numbers (linear probing, at most half full).
+class LeafTable {
+ public:
+  static constexpr uint32_t kNone = 0xffffffffu;
+
+  LeafTable(VoxelGridScratch& scratch, std::size_t expected_leaves)
+      : ijk_(scratch.leaf_ijk),
+        sums_(scratch.leaf_sums),
+        points_(scratch.leaf_points),
+        table_(scratch.table) {
+    ijk_.clear();
+    sums_.clear();
+    points_.clear();
+    table_.assign(std::bit_ceil(2 * expected_leaves), kNone);
+  }
+
+  [[nodiscard]] std::size_t size() const noexcept { return points_.size(); }
+  [[nodiscard]] int64_t coordinate(std::size_t leaf, int axis) const noexcept {
+    return ijk_[3 * leaf + static_cast<std::size_t>(axis)];
+  }
+  [[nodiscard]] const double* sums(std::size_t leaf) const noexcept { return &sums_[4 * leaf]; }
+  [[nodiscard]] uint32_t count(std::size_t leaf) const noexcept { return points_[leaf]; }
+  [[nodiscard]] bool is(uint32_t leaf, int64_t i, int64_t j, int64_t k) const noexcept {
+    const int64_t* c = &ijk_[3 * static_cast<std::size_t>(leaf)];
+    return c[0] == i && c[1] == j && c[2] == k;
+  }
+
+  void add(uint32_t leaf, float x, float y, float z, float intensity) noexcept {
+    double* sum = &sums_[4 * static_cast<std::size_t>(leaf)];
+    sum[0] += x;
+    sum[1] += y;
+    sum[2] += z;
+    sum[3] += intensity;
+    ++points_[leaf];
+  }
+
+  uint32_t find_or_add(int64_t i, int64_t j, int64_t k) {
+    const std::size_t mask = table_.size() - 1;
+    for (std::size_t slot = hash(i, j, k) & mask;; slot = (slot + 1) & mask) {
+      const uint32_t leaf = table_[slot];
+      if (leaf == kNone) break;
+      if (is(leaf, i, j, k)) return leaf;
+    }
+    const auto leaf = static_cast<uint32_t>(points_.size());
+    ijk_.insert(ijk_.end(), {i, j, k});
+    sums_.insert(sums_.end(), {0.0, 0.0, 0.0, 0.0});
+    points_.push_back(0);
+    if (2 * points_.size() > table_.size()) {
+      rehash(2 * table_.size());
+    } else {
+      insert(leaf);
+    }
+    return leaf;
+  }
+
+ private:
+  static std::size_t hash(int64_t i, int64_t j, int64_t k) noexcept {
+    // The coordinates packed 21 bits apart (they are small near the sensor), finished with
+    // MurmurHash3's 64-bit mixer so that every bit reaches the low bits the table uses.
+    uint64_t h = static_cast<uint64_t>(i) ^ std::rotl(static_cast<uint64_t>(j), 21) ^
+                 std::rotl(static_cast<uint64_t>(k), 42);
+    h ^= h >> 33;
+    h *= 0xff51afd7ed558ccdull;
+    h ^= h >> 33;
+    h *= 0xc4ceb9fe1a85ec53ull;
+    h ^= h >> 33;
+    return static_cast<std::size_t>(h);
+  }
+  void insert(uint32_t leaf) noexcept {
+    const std::size_t mask = table_.size() - 1;
+    const int64_t* c = &ijk_[3 * static_cast<std::size_t>(leaf)];
+    std::size_t slot = hash(c[0], c[1], c[2]) & mask;
+    while (table_[slot] != kNone) slot = (slot + 1) & mask;
+    table_[slot] = leaf;
+  }
+  void rehash(std::size_t slots) {
+    table_.assign(slots, kNone);
+    for (std::size_t leaf = 0; leaf < points_.size(); ++leaf) insert(static_cast<uint32_t>(leaf));
+  }
+
+  std::vector<int64_t>& ijk_;
+  std::vector<double>& sums_;
+  std::vector<uint32_t>& points_;
+  std::vector<uint32_t>& table_;
+};
+
 }  // namespace
 
 void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out) {
@@ -76,82 +169,66 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
   out.clear();
   const double leaf = config.leaf_size_m;
 
-  // Bounding box in leaf coordinates, so keys are small offsets even far from the origin.
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
-  float hi[3] = {std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest(),
-                 std::numeric_limits<float>::lowest()};
-  std::size_t finite = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!finite_point(in, i)) continue;
-    ++finite;
-    lo[0] = std::min(lo[0], in.x[i]);
-    hi[0] = std::max(hi[0], in.x[i]);
-    lo[1] = std::min(lo[1], in.y[i]);
-    hi[1] = std::max(hi[1], in.y[i]);
-    lo[2] = std::min(lo[2], in.z[i]);
-    hi[2] = std::max(hi[2], in.z[i]);
+  // One pass: each finite point's leaf (i, j, k) is found in a hash table of the leaves seen so
+  // far (or is the previous point's: consecutive scan points mostly share a leaf) and added to
+  // that leaf's sums. Points of a leaf are thus summed in input order, as the stable sort did.
+  LeafTable leaves(scratch, std::max<std::size_t>(n / 4, 1024));
+  const float *xs = in.x.data(), *ys = in.y.data(), *zs = in.z.data(), *is = in.intensity.data();
+  uint32_t current = LeafTable::kNone;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (!(std::isfinite(xs[p]) && std::isfinite(ys[p]) && std::isfinite(zs[p]) &&
+          std::isfinite(is[p]))) {
+      continue;
+    }
+    const int64_t li = leaf_of(xs[p], leaf), lj = leaf_of(ys[p], leaf), lk = leaf_of(zs[p], leaf);
+    if (current == LeafTable::kNone || !leaves.is(current, li, lj, lk)) {
+      current = leaves.find_or_add(li, lj, lk);
+    }
+    leaves.add(current, xs[p], ys[p], zs[p], is[p]);
   }
-  if (finite == 0) return;
-  constexpr double kMaxLeafCoordinate = 4.0e18;  // leaf coordinates must fit int64 with margin
+  const std::size_t leaf_count = leaves.size();
+  if (leaf_count == 0) return;
+
+  // Output order: key i + nx * (j + ny * k) over the leaves' bounding box (z-major, as PCL).
+  int64_t lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
-    if (std::fabs(lo[a] / leaf) > kMaxLeafCoordinate ||
-        std::fabs(hi[a] / leaf) > kMaxLeafCoordinate) {
-      throw std::invalid_argument(
-          "voxelize: coordinates too large for leaf_size_m (leaf index beyond 4e18)");
+    lo[a] = hi[a] = leaves.coordinate(0, a);
+  }
+  for (std::size_t l = 1; l < leaf_count; ++l) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], leaves.coordinate(l, a));
+      hi[a] = std::max(hi[a], leaves.coordinate(l, a));
     }
   }
-  const int64_t min_i = leaf_of(lo[0], leaf), min_j = leaf_of(lo[1], leaf),
-                min_k = leaf_of(lo[2], leaf);
-  const auto nx = static_cast<uint64_t>(leaf_of(hi[0], leaf) - min_i + 1);
-  const auto ny = static_cast<uint64_t>(leaf_of(hi[1], leaf) - min_j + 1);
-  const auto nz = static_cast<uint64_t>(leaf_of(hi[2], leaf) - min_k + 1);
-  uint64_t nxy = 0, leaves = 0;
-  if (__builtin_mul_overflow(nx, ny, &nxy) || __builtin_mul_overflow(nxy, nz, &leaves)) {
+  const auto nx = static_cast<uint64_t>(hi[0] - lo[0] + 1);
+  const auto ny = static_cast<uint64_t>(hi[1] - lo[1] + 1);
+  const auto nz = static_cast<uint64_t>(hi[2] - lo[2] + 1);
+  uint64_t nxy = 0, cells = 0;
+  if (__builtin_mul_overflow(nx, ny, &nxy) || __builtin_mul_overflow(nxy, nz, &cells)) {
     throw std::invalid_argument(
         "voxelize: the cloud spans more than 2^64 leaves; increase leaf_size_m or crop the cloud");
   }
-  const int bits = static_cast<int>(std::bit_width(leaves - 1));
-
-  // Leaf key i + nx * (j + ny * k): sorting by it orders leaves z-major, as PCL does.
-  scratch.keys.resize(finite);
-  scratch.order.resize(finite);
-  std::size_t m = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!finite_point(in, i)) continue;
-    const auto li = static_cast<uint64_t>(leaf_of(in.x[i], leaf) - min_i);
-    const auto lj = static_cast<uint64_t>(leaf_of(in.y[i], leaf) - min_j);
-    const auto lk = static_cast<uint64_t>(leaf_of(in.z[i], leaf) - min_k);
-    scratch.keys[m] = li + nx * (lj + ny * lk);
-    scratch.order[m] = static_cast<uint32_t>(i);
-    ++m;
+  scratch.keys.resize(leaf_count);
+  scratch.order.resize(leaf_count);
+  for (std::size_t l = 0; l < leaf_count; ++l) {
+    const auto li = static_cast<uint64_t>(leaves.coordinate(l, 0) - lo[0]);
+    const auto lj = static_cast<uint64_t>(leaves.coordinate(l, 1) - lo[1]);
+    const auto lk = static_cast<uint64_t>(leaves.coordinate(l, 2) - lo[2]);
+    scratch.keys[l] = li + nx * (lj + ny * lk);
+    scratch.order[l] = static_cast<uint32_t>(l);
   }
-  radix_sort(scratch.keys, scratch.order, scratch.keys_tmp, scratch.order_tmp, bits);
+  radix_sort(scratch.keys, scratch.order, scratch.keys_tmp, scratch.order_tmp,
+             static_cast<int>(std::bit_width(cells - 1)));
 
-  std::size_t leaf_count = 0;
-  for (std::size_t a = 0; a < m; ++a) {
-    if (a == 0 || scratch.keys[a] != scratch.keys[a - 1]) ++leaf_count;
-  }
   out.resize(leaf_count);
-  // Sums in double: a float sum of thousands of points 1e5 m from the origin would lose cm.
-  std::size_t o = 0;
-  for (std::size_t a = 0; a < m;) {
-    double sx = 0.0, sy = 0.0, sz = 0.0, si = 0.0;
-    std::size_t b = a;
-    for (; b < m && scratch.keys[b] == scratch.keys[a]; ++b) {
-      const uint32_t p = scratch.order[b];
-      sx += in.x[p];
-      sy += in.y[p];
-      sz += in.z[p];
-      si += in.intensity[p];
-    }
-    const double count = static_cast<double>(b - a);
-    out.x[o] = static_cast<float>(sx / count);
-    out.y[o] = static_cast<float>(sy / count);
-    out.z[o] = static_cast<float>(sz / count);
-    out.intensity[o] = static_cast<float>(si / count);
-    ++o;
-    a = b;
+  for (std::size_t o = 0; o < leaf_count; ++o) {
+    const uint32_t l = scratch.order[o];
+    const double* sum = leaves.sums(l);
+    const double count = static_cast<double>(leaves.count(l));
+    out.x[o] = static_cast<float>(sum[0] / count);
+    out.y[o] = static_cast<float>(sum[1] / count);
+    out.z[o] = static_cast<float>(sum[2] / count);
+    out.intensity[o] = static_cast<float>(sum[3] / count);
   }
 }
 

@@ -12,12 +12,13 @@
 // is floor(x / leaf) in the cloud's own frame, PCL's floor(x * (1 / leaf)) in float, so a point
 // within float rounding of a leaf face can land in the neighbouring leaf there.
 //
-// Cost: one pass for the bounding box, one for the leaf keys, an LSD radix sort of 64-bit keys
-// (stable, so points of one leaf are summed in input order: bit-identical output), one pass to
-// average. Allocates only `out` and the scratch; with a reused VoxelGridScratch and an `out` of
-// sufficient capacity a call allocates nothing. Not thread-safe per scratch; `in` is read only.
-// Throws std::invalid_argument for a leaf size <= 0 or non-finite, `&in == &out`, arrays of
-// unequal length, or a cloud so large that the leaf count overflows 64 bits.
+// Cost: one pass over the points, which finds each point's leaf in a hash table and adds it to
+// the leaf's sums (in double, in input order), then a radix sort of the leaves' 64-bit keys and one
+// pass over the leaves to average. Allocates only `out` and the scratch; with a reused
+// VoxelGridScratch and an `out` of sufficient capacity a call allocates nothing. Not thread-safe
+// per scratch; `in` is read only. Throws std::invalid_argument for a leaf size <= 0 or non-finite,
+// `&in == &out`, arrays of unequal length, or a cloud so large that the leaf count overflows 64
+// bits.
 #include <cstdint>
 #include <vector>
 
@@ -33,6 +34,9 @@ struct VoxelGridConfig {
 struct VoxelGridScratch {
   std::vector<uint64_t> keys, keys_tmp;
   std::vector<uint32_t> order, order_tmp;
+  std::vector<int64_t> leaf_ijk;
+  std::vector<double> leaf_sums;
+  std::vector<uint32_t> leaf_points, table;
 };
 
 // Averages x, y, z and intensity of the points in each leaf; empty in -> empty out.
