@@ -60,19 +60,26 @@ FeatureStatus compute_reference_frame(const Cloud& cloud, const Eigen::Vector3f&
 
   long x_plus = 0, x_minus = 0;
   long z_plus = 0, z_minus = 0;
-  double x_weighted = 0.0;
-  double z_weighted = 0.0;
   for (const Neighbor& n : support) {
     const Eigen::Vector3d v = (cloud.point(n.index) - origin).cast<double>();
-    const double weight = std::max(radius - std::sqrt(static_cast<double>(n.dist2_m2)), 0.0);
     const double px = v.dot(x_axis);
     const double pz = v.dot(z_axis);
     x_plus += px > 0.0 ? 1 : 0;
     x_minus += px < 0.0 ? 1 : 0;
     z_plus += pz > 0.0 ? 1 : 0;
     z_minus += pz < 0.0 ? 1 : 0;
-    x_weighted += weight * px;
-    z_weighted += weight * pz;
+  }
+  // The weighted sums break exact ties only; a second pass then (its sqrt per point is not paid
+  // on the common path).
+  double x_weighted = 0.0;
+  double z_weighted = 0.0;
+  if (x_plus == x_minus || z_plus == z_minus) {
+    for (const Neighbor& n : support) {
+      const Eigen::Vector3d v = (cloud.point(n.index) - origin).cast<double>();
+      const double weight = std::max(radius - std::sqrt(static_cast<double>(n.dist2_m2)), 0.0);
+      x_weighted += weight * v.dot(x_axis);
+      z_weighted += weight * v.dot(z_axis);
+    }
   }
   const int x_sign = majority_sign(x_plus, x_minus, x_weighted);
   const int z_sign = majority_sign(z_plus, z_minus, z_weighted);

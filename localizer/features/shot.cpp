@@ -172,7 +172,11 @@ FeatureStatus describe(const Job& job, uint32_t keypoint, std::vector<Neighbor>&
     const float cosine = std::clamp(job.normals.normal(n.index).dot(z_axis), -1.0f, 1.0f);
     // Elevation angle above the frame's xy plane; volume centres at +-45 deg (PCL: inclination
     // from z, centres at 45 and 135 deg, the same thing).
-    const float elevation = std::atan2(local.z(), std::hypot(local.x(), local.y()));
+    // The xy length in double, rounded once: what glibc's hypotf computes for finite input (same
+    // bits, checked on 8e7 pairs), without the library call (5 % of the time).
+    const auto xy_length = static_cast<float>(std::sqrt(
+        static_cast<double>(local.x()) * local.x() + static_cast<double>(local.y()) * local.y()));
+    const float elevation = std::atan2(local.z(), xy_length);
     const Split spatial[3] = {
         split_azimuth(std::atan2(local.y(), local.x())),
         split_linear(distance / half_radius - 0.5f, 2, job.interpolation),  // centres R/4, 3R/4
