@@ -7,7 +7,8 @@
 // Fairness: PCL's compute() builds its k-d tree every call, so our timings include building our
 // NeighborSearch too; both get the same radius, the same normals and the same keypoints, and
 // ISS runs with PCL's algorithm (density_radius_m = 0, min_l3_over_l1 = 0).
-// Usage: bench_features_pcl [--repeats N] [--scan FILE]
+// Usage: bench_features_pcl [--repeats N] [--scan FILE] [--only TEXT] [--threads N]
+// (--only: the stages whose name contains TEXT; --threads: only that thread count, for profiling)
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>
@@ -86,6 +87,8 @@ std::string load_average() {
 
 int main(int argc, char** argv) {
   int repeats = 5;
+  std::string only;
+  int only_threads = 0;
   std::filesystem::path file = std::filesystem::path(ISHOT_SHARED_DATA_DEFAULT) /
                                "real-scans/kitti00-start/velodyne/000000.bin";
   if (const char* env = std::getenv("ISHOT_SHARED_DATA"); env != nullptr && *env != '\0') {
@@ -96,6 +99,10 @@ int main(int argc, char** argv) {
       repeats = std::max(1, std::atoi(argv[i + 1]));
     } else if (std::strcmp(argv[i], "--scan") == 0) {
       file = argv[i + 1];
+    } else if (std::strcmp(argv[i], "--only") == 0) {
+      only = argv[i + 1];
+    } else if (std::strcmp(argv[i], "--threads") == 0) {
+      only_threads = std::atoi(argv[i + 1]);
     }
   }
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
@@ -140,6 +147,7 @@ int main(int argc, char** argv) {
 
   std::vector<Row> rows;
   for (const int threads : {1, 2}) {
+    if (only_threads != 0 && threads != only_threads) continue;
     ishot::platform::WorkerPool pool(factory, {.workers = threads, .name = "bench"});
     const auto nthreads = static_cast<unsigned>(threads);
     struct Stage {
@@ -252,6 +260,7 @@ int main(int argc, char** argv) {
          "FPFHEstimationOMP"},
     };
     for (const Stage& stage : stages) {
+      if (std::string(stage.name).find(only) == std::string::npos) continue;
       stage.ours();  // warm-up: first-touch allocations, caches
       stage.pcl();
       std::vector<double> ours_ms, pcl_ms, ours_cpu, pcl_cpu;
