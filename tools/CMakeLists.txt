@@ -5,6 +5,7 @@ target_include_directories(ishot PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(ishot PRIVATE ishot::sim_scenario ishot::calib ishot::config ishot::driver_io ishot::driver_decode ishot::platform CLI11::CLI11
   ishot::localizer_eval ishot::localizer_places ishot::localizer_match ishot::localizer_features ishot::report)
 ishot_target_defaults(ishot)
+target_link_libraries(ishot PRIVATE ishot::localizer_place_db)
 if(TARGET ishot::pipeline)
   target_link_libraries(ishot PRIVATE ishot::pipeline)
 endif()

@@ -25,7 +25,7 @@ static_assert(std::endian::native == std::endian::little, "the place database is
 namespace ishot::localizer {
 namespace {
 
-// ---- CRC-32C -----------------------------------------------------------------------------------
+// ---- CRC-32C ----
 
 constexpr uint32_t kCrc32cPolyReflected = 0x82F63B78u;  // Castagnoli 0x1EDC6F41, bit-reversed
 
@@ -68,7 +68,7 @@ bool has_sse42() noexcept {
 }
 #endif
 
-// ---- The byte layout (docs/place-db.md) ---------------------------------------------------------
+// ---- The byte layout (docs/place-db.md) ----
 
 constexpr std::array<char, 8> kMagic = {'I', 'S', 'H', 'O', 'T', 'D', 'B', '\0'};
 constexpr uint32_t kEndianMarker = 0x01020304u;  // reads 0x04030201 in a big-endian file
@@ -166,15 +166,16 @@ constexpr std::string_view kDescPrefix = "desc:", kStatPrefix = "stat:";
 
 const FixedSection& fixed(std::size_t i) { return i < kFixed.size() ? kFixed[i] : kVoxelNz; }
 
-// ---- Errors
-// ---------------------------------------------------------------------------------------
+// ---- Errors ----
 
 [[noreturn]] void fail(const std::filesystem::path& path, const std::string& section,
                        const std::string& what) {
-  std::string where = section;
-  if (section != "file" && section != "header" && section != "section table")
-    where = "section '" + section + "'";
-  throw PlaceDbError("place database " + path.string() + ": " + where + ": " + what, section);
+  std::string where;  // a problem of the file as a whole needs no "where"
+  if (section == "header" || section == "section table")
+    where = section + ": ";
+  else if (section != "file")
+    where = "section '" + section + "': ";
+  throw PlaceDbError("place database " + path.string() + ": " + where + what, section);
 }
 
 std::string hex32(uint32_t v) {
@@ -183,8 +184,7 @@ std::string hex32(uint32_t v) {
   return buf;
 }
 
-// ---- Little-endian field access (host is little-endian: see the static_assert)
-// --------------------
+// ---- Little-endian field access (host is little-endian: see the static_assert) ----
 
 template <class T>
 T load(std::span<const std::byte> bytes, std::size_t at) noexcept {
@@ -210,8 +210,7 @@ bool valid_descriptor_name(std::string_view name) noexcept {
   });
 }
 
-// ---- Content validation: shared by the writer and both readers
-// ------------------------------------
+// ---- Content validation: shared by the writer and both readers ----
 
 template <class T>
 void expect_size(const std::filesystem::path& path, const char* section, std::span<const T> s,
@@ -317,8 +316,7 @@ void validate(const PlaceDbView& v, const std::filesystem::path& path) {
   }
 }
 
-// ---- Header and section table
-// ---------------------------------------------------------------------
+// ---- Header and section table ----
 
 struct Entry {
   std::string name;
@@ -564,8 +562,7 @@ void check_padding_zero(std::span<const std::byte> padding, const Entry& next,
   }
 }
 
-// ---- POSIX file helpers
-// ---------------------------------------------------------------------------
+// ---- POSIX file helpers ----
 
 std::string errno_text() { return std::strerror(errno); }
 
@@ -639,8 +636,7 @@ OutSection out_section(std::string name, ElemType type, uint32_t width, std::spa
 
 }  // namespace
 
-// ---- Public: CRC, views, model
-// --------------------------------------------------------------------
+// ---- Public: CRC, views, model ----
 
 uint32_t crc32c(std::span<const std::byte> bytes, uint32_t crc) noexcept {
   const auto* p = reinterpret_cast<const unsigned char*>(bytes.data());
@@ -779,8 +775,7 @@ PlaceDbView PlaceDb::view() const {
   return v;
 }
 
-// ---- Writer
-// ---------------------------------------------------------------------------------------
+// ---- Writer ----
 
 void write_place_db(const PlaceDbView& db, const std::filesystem::path& path,
                     const PlaceDbWriteOptions& options) {
@@ -878,8 +873,7 @@ void write_place_db(const PlaceDb& db, const std::filesystem::path& path,
   write_place_db(db.view(), path, options);
 }
 
-// ---- Copying reader
-// -------------------------------------------------------------------------------
+// ---- Copying reader ----
 
 PlaceDb read_place_db(const std::filesystem::path& path, const PlaceDbReadOptions& options) {
   uint64_t file_size = 0;
@@ -898,80 +892,69 @@ PlaceDb read_place_db(const std::filesystem::path& path, const PlaceDbReadOption
       parse_table(table, h, file_size, options.verify_checksums, path);
   const Layout layout = locate(entries, path);
 
-  // Every section read straight into its destination (no second copy of the file in memory).
+  // Every section read straight into its destination (no second copy of the file in memory),
+  // in file order with the padding before it, as the mapped reader checks them: both name the
+  // same first damaged section.
   PlaceDb db;
   std::string meta;
+  std::vector<void*> destination(entries.size(), nullptr);  // nullptr: unknown section
+  auto bind = [&]<class T>(std::size_t entry, std::vector<T>& dst) {
+    dst.resize(entries[entry].count * entries[entry].width);
+    destination[entry] = dst.data();
+  };
+  meta.resize(entries[layout.fixed[0]].size);
+  destination[layout.fixed[0]] = meta.data();
+  bind(layout.fixed[1], db.place_id);
+  bind(layout.fixed[2], db.place_center_t_ns);
+  bind(layout.fixed[3], db.place_pose);
+  bind(layout.fixed[4], db.place_keypoints);
+  bind(layout.fixed[5], db.place_voxels);
+  bind(layout.fixed[6], db.keypoint_place);
+  bind(layout.fixed[7], db.keypoint_x);
+  bind(layout.fixed[8], db.keypoint_y);
+  bind(layout.fixed[9], db.keypoint_z);
+  bind(layout.fixed[10], db.keypoint_voxel);
+  bind(layout.fixed[11], db.voxel_x);
+  bind(layout.fixed[12], db.voxel_y);
+  bind(layout.fixed[13], db.voxel_z);
+  bind(layout.fixed[14], db.voxel_intensity);
+  bind(layout.fixed[15], db.voxel_nx);
+  bind(layout.fixed[16], db.voxel_ny);
+  bind(layout.fixed[17], db.voxel_nz);
+  db.descriptors.resize(layout.descriptors.size());
+  for (std::size_t d = 0; d < layout.descriptors.size(); ++d) {
+    PlaceDbDescriptors& s = db.descriptors[d];
+    s.name = layout.descriptors[d].name;
+    s.dims = static_cast<int>(entries[layout.descriptors[d].desc].width);
+    bind(layout.descriptors[d].desc, s.values);
+    bind(layout.descriptors[d].stat, s.status);
+  }
   std::vector<std::byte> other;  // unknown sections: read for the checksum, then dropped
-  auto read_into = [&](const Entry& e, void* dst) {
-    pread_exact(fd.get(), dst, e.size, e.offset, e.name, path);
-    if (options.verify_checksums)
-      check_section_crc(e, {static_cast<const std::byte*>(dst), e.size}, path);
-  };
-  auto read_vector = [&]<class T>(std::size_t fixed_index, std::vector<T>& dst) {
-    const Entry& e = entries[layout.fixed[fixed_index]];
-    dst.resize(e.count * e.width);
-    read_into(e, dst.data());
-  };
-  // Padding between sections must be zero (it is not covered by any checksum).
   uint64_t previous_end = h.table_end();
   std::array<std::byte, kAlignment> padding{};
-  for (const Entry& e : entries) {
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const Entry& e = entries[i];
+    // Padding is not covered by any checksum, so it must be zero.
     const uint64_t gap = e.offset - previous_end;  // < 64: parse_table checked the offsets
     pread_exact(fd.get(), padding.data(), gap, previous_end, e.name, path);
     check_padding_zero(std::span(padding).first(static_cast<std::size_t>(gap)), e, path);
     previous_end = e.offset + e.size;
-  }
-  {
-    const Entry& e = entries[layout.fixed[0]];
-    meta.resize(e.size);
-    read_into(e, meta.data());
-    db.metadata = parse_metadata(meta, path);
-  }
-  read_vector(1, db.place_id);
-  read_vector(2, db.place_center_t_ns);
-  read_vector(3, db.place_pose);
-  read_vector(4, db.place_keypoints);
-  read_vector(5, db.place_voxels);
-  read_vector(6, db.keypoint_place);
-  read_vector(7, db.keypoint_x);
-  read_vector(8, db.keypoint_y);
-  read_vector(9, db.keypoint_z);
-  read_vector(10, db.keypoint_voxel);
-  read_vector(11, db.voxel_x);
-  read_vector(12, db.voxel_y);
-  read_vector(13, db.voxel_z);
-  read_vector(14, db.voxel_intensity);
-  read_vector(15, db.voxel_nx);
-  read_vector(16, db.voxel_ny);
-  read_vector(17, db.voxel_nz);
-  for (const Layout::Descriptor& d : layout.descriptors) {
-    const Entry& values = entries[d.desc];
-    const Entry& status = entries[d.stat];
-    PlaceDbDescriptors& s = db.descriptors.emplace_back();
-    s.name = d.name;
-    s.dims = static_cast<int>(values.width);
-    s.values.resize(values.count * values.width);
-    read_into(values, s.values.data());
-    s.status.resize(status.count);
-    read_into(status, s.status.data());
-  }
-  if (options.verify_checksums) {
-    for (std::size_t i = 0; i < entries.size(); ++i) {
-      const bool known =
-          std::find(layout.fixed.begin(), layout.fixed.end(), i) != layout.fixed.end() ||
-          std::any_of(layout.descriptors.begin(), layout.descriptors.end(),
-                      [&](const Layout::Descriptor& d) { return d.desc == i || d.stat == i; });
-      if (known) continue;
-      other.resize(entries[i].size);
-      read_into(entries[i], other.data());
+    void* dst = destination[i];
+    if (dst == nullptr) {
+      if (!options.verify_checksums) continue;
+      other.resize(e.size);
+      dst = other.data();
     }
+    pread_exact(fd.get(), dst, e.size, e.offset, e.name, path);
+    if (options.verify_checksums)
+      check_section_crc(e, {static_cast<const std::byte*>(dst), e.size}, path);
   }
+  db.metadata = parse_metadata(meta, path);
   validate(db.view(), path);
   return db;
 }
 
-// ---- Memory-mapped reader
-// -------------------------------------------------------------------------
+// ---- Memory-mapped reader ----
 
 struct MappedPlaceDb::State {
   void* map = nullptr;
@@ -996,8 +979,9 @@ MappedPlaceDb::MappedPlaceDb(const std::filesystem::path& path, const PlaceDbRea
   const Fd fd = open_for_reading(path, &file_size);
   if (file_size < kHeaderSize) (void)parse_header({}, file_size, false, path);  // throws
   if (file_size > std::numeric_limits<std::size_t>::max()) fail(path, "file", "too large to map");
-  void* map =
-      ::mmap(nullptr, static_cast<std::size_t>(file_size), PROT_READ, MAP_PRIVATE, fd.get(), 0);
+  // Verifying reads every page anyway: prefault them in one call instead of one fault per page.
+  const int flags = MAP_PRIVATE | (options.verify_checksums ? MAP_POPULATE : 0);
+  void* map = ::mmap(nullptr, static_cast<std::size_t>(file_size), PROT_READ, flags, fd.get(), 0);
   if (map == MAP_FAILED) fail(path, "file", "mmap failed: " + errno_text());
   state_->map = map;
   state_->map_size = static_cast<std::size_t>(file_size);

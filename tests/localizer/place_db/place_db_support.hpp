@@ -160,6 +160,7 @@ inline PlaceDb make_db(std::size_t places, uint32_t seed, int max_keypoints = 12
 template <class T>
 void expect_bit_equal(std::span<const T> a, std::span<const T> b, const char* what) {
   ASSERT_EQ(a.size(), b.size()) << what;
+  if (a.empty()) return;  // memcmp of null pointers is undefined, even for 0 bytes
   EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size_bytes()), 0) << what << " differs";
 }
 
