@@ -32,7 +32,7 @@ const char* fallback_name(calib::BeamFallback f) {
 void add_calibrate_intensity_command(CLI::App& app) {
   struct Options {
     std::string recording, mount, trajectory, out;
-    double cell_m = 0.3;
+    double cell_m = calib::IntensityCalibrationConfig{}.cell_size_m;
     std::size_t max_cells = calib::IntensityCalibrationConfig{}.max_cells;
     std::size_t max_entries = calib::IntensityCalibrationConfig{}.max_entries;
     bool quiet = false;
