@@ -6,6 +6,7 @@ target_link_libraries(ishot PRIVATE ishot::sim_scenario ishot::calib ishot::conf
   ishot::localizer_eval ishot::localizer_places ishot::localizer_match ishot::localizer_features ishot::report)
 ishot_target_defaults(ishot)
 target_link_libraries(ishot PRIVATE ishot::localizer_place_db)
+target_link_libraries(ishot PRIVATE ishot::localizer_localize)
 if(TARGET ishot::pipeline)
   target_link_libraries(ishot PRIVATE ishot::pipeline)
 endif()

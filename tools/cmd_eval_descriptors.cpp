@@ -28,6 +28,7 @@
 #include "platform/clock.hpp"
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
+#include "tools/map_inputs.hpp"
 #include "tools/replay_options.hpp"
 
 namespace ishot::tools {
@@ -41,71 +42,11 @@ using localizer::IntensityChannel;
 constexpr const char* kDefaultDescriptors = "ishot,ishot-c,shot,fpfh,usc";
 
 // Setup errors of this command: printed with the command's name, exit code 2.
-class EvalInputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using EvalInputError = ToolInputError;
 
 double seconds_since(int64_t start_ns) {
   return static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9;
 }
-
-void require_file(const fs::path& path, const std::string& what) {
-  if (!fs::is_regular_file(path)) {
-    throw EvalInputError(what + ": " + path.string() + " does not exist (or is not a file)");
-  }
-}
-
-struct GroundTruthScan {
-  int scan = 0;
-  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
-};
-
-// ground_truth.csv of a scan set (docs/simulator.md): header scan,x,y,z,qx,qy,qz,qw, one row per
-// scan, T_world_base. Strict: a malformed row names the file and line.
-std::vector<GroundTruthScan> read_ground_truth(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw EvalInputError(path.string() + ": cannot open");
-  std::string line;
-  if (!std::getline(in, line) || line != "scan,x,y,z,qx,qy,qz,qw") {
-    throw EvalInputError(path.string() + ": the first line must be scan,x,y,z,qx,qy,qz,qw");
-  }
-  std::vector<GroundTruthScan> out;
-  for (int number = 2; std::getline(in, line); ++number) {
-    if (line.empty()) continue;
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream fields(line);
-    GroundTruthScan g;
-    double x, y, z, qx, qy, qz, qw;
-    std::string rest;
-    if (!(fields >> g.scan >> x >> y >> z >> qx >> qy >> qz >> qw) || (fields >> rest) ||
-        g.scan < 0) {
-      throw EvalInputError(path.string() + ":" + std::to_string(number) +
-                           ": expected scan,x,y,z,qx,qy,qz,qw with scan >= 0");
-    }
-    const Eigen::Quaterniond q(qw, qx, qy, qz);
-    if (!std::isfinite(x + y + z) || !(std::abs(q.norm() - 1.0) < 1e-3)) {
-      throw EvalInputError(path.string() + ":" + std::to_string(number) +
-                           ": non-finite position or a quaternion that is not unit");
-    }
-    g.T_world_base.linear() = q.normalized().toRotationMatrix();
-    g.T_world_base.translation() = Eigen::Vector3d(x, y, z);
-    out.push_back(g);
-  }
-  return out;
-}
-
-std::string scan_stem(int scan) {
-  char name[32];
-  std::snprintf(name, sizeof name, "scan_%03d", scan);
-  return name;
-}
-
-struct ScanSet {
-  std::string name;  // the folder's name: the JSON key
-  fs::path dir;
-  std::vector<GroundTruthScan> scans;
-};
 
 // Per descriptor and scan set: the records and the costs.
 struct SetResult {
@@ -213,23 +154,7 @@ void run(const Options& o) {
   require_file(map_dir / "mount.yaml", "--map");
   std::vector<ScanSet> sets;
   for (const std::string& s : o.scans) {
-    ScanSet set;
-    set.dir = fs::path(s);
-    set.name = set.dir.filename().empty() ? set.dir.parent_path().filename().string()
-                                          : set.dir.filename().string();
-    require_file(set.dir / "ground_truth.csv", "--scans");
-    set.scans = read_ground_truth(set.dir / "ground_truth.csv");
-    if (set.scans.empty()) {
-      throw EvalInputError("--scans " + s + ": ground_truth.csv lists no scan (empty set)");
-    }
-    for (const auto& g : set.scans) {
-      require_file(set.dir / (scan_stem(g.scan) + ".pcap"), "--scans " + s);
-      // A scan's own mount file (pole: the height varies per scan), else the set's.
-      if (!fs::is_regular_file(set.dir / (scan_stem(g.scan) + ".mount.yaml"))) {
-        require_file(set.dir / "mount.yaml",
-                     "--scans " + s + " (no " + scan_stem(g.scan) + ".mount.yaml either)");
-      }
-    }
+    ScanSet set = read_scan_set(s, "--scans");
     for (const ScanSet& other : sets) {
       if (other.name == set.name) {
         throw EvalInputError("--scans: two sets named " + set.name +
@@ -280,41 +205,17 @@ void run(const Options& o) {
   place_features.max_range_m = 0.0f;  // the place cut already dropped measurements beyond 40 m
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-eval", -1});
   localizer::Matcher matcher(localizer::MatcherConfig{}, pool.size());
-  const auto calibrated = [&](uint8_t ring, uint8_t raw) {
-    return lut && ring < lut->beams.size() ? lut->apply(ring, raw) : 0.0f;
-  };
 
   // --- Map: assemble the drive in the world frame into the place cutter (paper Sec. III-B).
   const int64_t map_start_ns = platform::monotonic_ns();
   const calib::MountModel map_mount = config::read_mount_yaml(map_dir / "mount.yaml");
   const calib::Trajectory trajectory = calib::read_tum(map_dir / "trajectory.tum");
-  std::vector<localizer::StampedPose> poses;
-  for (const auto& p : trajectory.poses()) poses.push_back({p.t_ns, p.T_world_base});
-  localizer::PlaceCutter cutter(std::move(poses), localizer::PlaceCutConfig{});
-  pipeline::AssemblyConfig drive_config;
-  drive_config.rotations = 0;
-  std::vector<float> raw, cal;
   std::fprintf(stderr, "eval-descriptors: assembling the map drive %s\n",
                (map_dir / "drive.pcap").c_str());
-  const pipeline::AssemblyReport map_report = pipeline::assemble_stream(
-      map_dir / "drive.pcap", map_mount, &trajectory, drive_config,
-      [&](const pipeline::AssembledCloud& chunk) {
-        const auto& p = chunk.points;
-        const std::size_t n = p.x.size();
-        raw.resize(n);
-        cal.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-          raw[i] = static_cast<float>(p.intensity_raw[i]);
-          cal[i] = calibrated(p.ring[i], p.intensity_raw[i]);
-        }
-        cutter.add({p.x, p.y, p.z, raw, cal, p.t_ns});
-        // Bounded memory: places whose window closed a second before this chunk are compacted.
-        if (n > 0) {
-          cutter.flush_until(*std::min_element(p.t_ns.begin(), p.t_ns.end()) - platform::kNsPerS);
-        }
-      });
-  if (map_report.points_out == 0) throw EvalInputError("--map: the drive assembled no points");
-  const std::vector<localizer::Place> places = cutter.finish();
+  const MapDrive drive = cut_map_drive(map_dir / "drive.pcap", map_mount, trajectory,
+                                       lut ? &*lut : nullptr, localizer::PlaceCutConfig{});
+  if (drive.points == 0) throw EvalInputError("--map: the drive assembled no points");
+  const std::vector<localizer::Place>& places = drive.places;
   const double map_assembly_s = seconds_since(map_start_ns);
 
   // --- Database: every place prepared once, described with each descriptor.
@@ -352,31 +253,15 @@ void run(const Options& o) {
   std::size_t flagged_scans = 0;
   for (std::size_t s = 0; s < sets.size(); ++s) {
     const ScanSet& set = sets[s];
-    std::optional<calib::MountModel> set_mount;
-    if (fs::is_regular_file(set.dir / "mount.yaml")) {
-      set_mount = config::read_mount_yaml(set.dir / "mount.yaml");
-    }
     for (std::size_t k = 0; k < set.scans.size(); ++k) {
       const GroundTruthScan& g = set.scans[k];
       std::fprintf(stderr, "\reval-descriptors: %s scan %zu/%zu", set.name.c_str(), k + 1,
                    set.scans.size());
-      const fs::path own_mount = set.dir / (scan_stem(g.scan) + ".mount.yaml");
-      const calib::MountModel mount =
-          fs::is_regular_file(own_mount) ? config::read_mount_yaml(own_mount) : *set_mount;
-      const pipeline::Scan scan = pipeline::assemble_scan(
-          set.dir / (scan_stem(g.scan) + ".pcap"), mount, nullptr, pipeline::AssemblyConfig{});
+      const calib::MountModel mount = config::read_mount_yaml(set.mount(g));
+      const ScanCloud scan = assemble_scan_cloud(set.pcap(g), mount, lut ? &*lut : nullptr);
       if (!scan.report.ok()) ++flagged_scans;
-      const auto& p = scan.cloud.points;
-      localizer::Cloud cloud;
-      cloud.reserve(p.x.size());
-      cal.resize(p.x.size());
-      for (std::size_t i = 0; i < p.x.size(); ++i) {
-        cloud.push_back(p.x[i], p.y[i], p.z[i], static_cast<float>(p.intensity_raw[i]));
-        cal[i] = calibrated(p.ring[i], p.intensity_raw[i]);
-      }
-      const Eigen::Vector3f viewpoint = mount.T_base_mount.translation().cast<float>();
-      localizer::prepare_cloud(cloud, lut ? std::span<const float>(cal) : std::span<const float>(),
-                               viewpoint, features, pool, prepared);
+      localizer::prepare_cloud(scan.cloud, scan.intensity_calibrated, scan.viewpoint, features,
+                               pool, prepared);
       const Eigen::Vector3d truth = g.T_world_base.translation();
       std::size_t reachable = 0;
       double nearest_m = std::numeric_limits<double>::infinity();
@@ -431,8 +316,8 @@ void run(const Options& o) {
   std::fprintf(stderr,
                "eval-descriptors: %zu places from %llu map points (%.1f s); %zu place keypoints; "
                "%zu flagged scans; results in %s\n",
-               places.size(), static_cast<unsigned long long>(map_report.points_out),
-               map_assembly_s, place_keypoints, flagged_scans, out_dir.c_str());
+               places.size(), static_cast<unsigned long long>(drive.points), map_assembly_s,
+               place_keypoints, flagged_scans, out_dir.c_str());
   if (o.json) {
     std::fputs(results_json(runs, sets, shot, places.size(), false).c_str(), stdout);
     return;

@@ -16,5 +16,6 @@ void add_plot_calibration_command(CLI::App& app);
 void add_plot_model_command(CLI::App& app);
 void add_eval_descriptors_command(CLI::App& app);
 void add_db_info_command(CLI::App& app);
+void add_build_map_command(CLI::App& app);
 
 }  // namespace ishot::tools

@@ -1,0 +1,141 @@
+#include "tools/map_inputs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "platform/clock.hpp"
+
+namespace ishot::tools {
+
+namespace fs = std::filesystem;
+
+void require_file(const fs::path& path, const std::string& what) {
+  if (!fs::is_regular_file(path)) {
+    throw ToolInputError(what + ": " + path.string() + " does not exist (or is not a file)");
+  }
+}
+
+std::vector<GroundTruthScan> read_ground_truth(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw ToolInputError(path.string() + ": cannot open");
+  std::string line;
+  if (!std::getline(in, line) || line != "scan,x,y,z,qx,qy,qz,qw") {
+    throw ToolInputError(path.string() + ": the first line must be scan,x,y,z,qx,qy,qz,qw");
+  }
+  std::vector<GroundTruthScan> out;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream fields(line);
+    GroundTruthScan g;
+    double x, y, z, qx, qy, qz, qw;
+    std::string rest;
+    if (!(fields >> g.scan >> x >> y >> z >> qx >> qy >> qz >> qw) || (fields >> rest) ||
+        g.scan < 0) {
+      throw ToolInputError(path.string() + ":" + std::to_string(number) +
+                           ": expected scan,x,y,z,qx,qy,qz,qw with scan >= 0");
+    }
+    const Eigen::Quaterniond q(qw, qx, qy, qz);
+    if (!std::isfinite(x + y + z) || !(std::abs(q.norm() - 1.0) < 1e-3)) {
+      throw ToolInputError(path.string() + ":" + std::to_string(number) +
+                           ": non-finite position or a quaternion that is not unit");
+    }
+    g.T_world_base.linear() = q.normalized().toRotationMatrix();
+    g.T_world_base.translation() = Eigen::Vector3d(x, y, z);
+    out.push_back(g);
+  }
+  return out;
+}
+
+std::string scan_stem(int scan) {
+  char name[32];
+  std::snprintf(name, sizeof name, "scan_%03d", scan);
+  return name;
+}
+
+fs::path ScanSet::pcap(const GroundTruthScan& g) const {
+  return dir / (scan_stem(g.scan) + ".pcap");
+}
+
+fs::path ScanSet::mount(const GroundTruthScan& g) const {
+  // A scan's own mount file (pole: the height varies per scan), else the set's.
+  const fs::path own = dir / (scan_stem(g.scan) + ".mount.yaml");
+  return fs::is_regular_file(own) ? own : dir / "mount.yaml";
+}
+
+ScanSet read_scan_set(const std::string& dir, const std::string& option) {
+  ScanSet set;
+  set.dir = fs::path(dir);
+  set.name = set.dir.filename().empty() ? set.dir.parent_path().filename().string()
+                                        : set.dir.filename().string();
+  require_file(set.dir / "ground_truth.csv", option);
+  set.scans = read_ground_truth(set.dir / "ground_truth.csv");
+  if (set.scans.empty()) {
+    throw ToolInputError(option + " " + dir + ": ground_truth.csv lists no scan (empty set)");
+  }
+  for (const auto& g : set.scans) {
+    require_file(set.pcap(g), option + " " + dir);
+    if (!fs::is_regular_file(set.dir / (scan_stem(g.scan) + ".mount.yaml"))) {
+      require_file(set.dir / "mount.yaml",
+                   option + " " + dir + " (no " + scan_stem(g.scan) + ".mount.yaml either)");
+    }
+  }
+  return set;
+}
+
+MapDrive cut_map_drive(const fs::path& pcap, const calib::MountModel& mount,
+                       const calib::Trajectory& trajectory, const calib::IntensityLut* lut,
+                       const localizer::PlaceCutConfig& config) {
+  std::vector<localizer::StampedPose> poses;
+  poses.reserve(trajectory.poses().size());
+  for (const auto& p : trajectory.poses()) poses.push_back({p.t_ns, p.T_world_base});
+  localizer::PlaceCutter cutter(std::move(poses), config);
+  pipeline::AssemblyConfig drive_config;
+  drive_config.rotations = 0;
+  std::vector<float> raw, cal;
+  MapDrive out;
+  out.mount = mount;
+  const pipeline::AssemblyReport report = pipeline::assemble_stream(
+      pcap, mount, &trajectory, drive_config, [&](const pipeline::AssembledCloud& chunk) {
+        const auto& p = chunk.points;
+        const std::size_t n = p.x.size();
+        raw.resize(n);
+        cal.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+          raw[i] = static_cast<float>(p.intensity_raw[i]);
+          cal[i] = calibrated_intensity(lut, p.ring[i], p.intensity_raw[i]);
+        }
+        cutter.add({p.x, p.y, p.z, raw, cal, p.t_ns});
+        // Bounded memory: places whose window closed a second before this chunk are compacted.
+        if (n > 0) {
+          cutter.flush_until(*std::min_element(p.t_ns.begin(), p.t_ns.end()) - platform::kNsPerS);
+        }
+      });
+  out.points = report.points_out;
+  out.cut_stats = cutter.stats();
+  out.places = cutter.finish();
+  return out;
+}
+
+ScanCloud assemble_scan_cloud(const fs::path& pcap, const calib::MountModel& mount,
+                              const calib::IntensityLut* lut) {
+  pipeline::Scan scan = pipeline::assemble_scan(pcap, mount, nullptr, pipeline::AssemblyConfig{});
+  ScanCloud out;
+  out.report = std::move(scan.report);
+  const auto& p = scan.cloud.points;
+  out.cloud.reserve(p.x.size());
+  if (lut != nullptr) out.intensity_calibrated.resize(p.x.size());
+  for (std::size_t i = 0; i < p.x.size(); ++i) {
+    out.cloud.push_back(p.x[i], p.y[i], p.z[i], static_cast<float>(p.intensity_raw[i]));
+    if (lut != nullptr) {
+      out.intensity_calibrated[i] = calibrated_intensity(lut, p.ring[i], p.intensity_raw[i]);
+    }
+  }
+  out.viewpoint = mount.T_base_mount.translation().cast<float>();
+  return out;
+}
+
+}  // namespace ishot::tools
