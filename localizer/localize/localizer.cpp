@@ -1,0 +1,290 @@
+#include "localizer/localize/localizer.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+#include "localizer/features/neighbors.hpp"
+#include "localizer/features/shot.hpp"
+#include "localizer/localize/map_builder.hpp"
+#include "localizer/voting/voter.hpp"
+#include "platform/clock.hpp"
+
+namespace ishot::localizer {
+
+namespace {
+
+double ms_since(int64_t start_ns) {
+  return static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-6;
+}
+
+// Copies rows [first, first + count) of a database section into a block (values and status).
+void copy_rows(const DescriptorSectionView& section, uint64_t first, uint64_t count,
+               DescriptorBlock& out) {
+  out.resize(count, section.dims);
+  for (uint64_t i = 0; i < count; ++i) {
+    const std::span<const float> row = section.row(first + i);
+    std::copy(row.begin(), row.end(), out.row(i).begin());
+    out.status(i) = section.row_status(first + i);
+  }
+}
+
+}  // namespace
+
+const char* to_string(LocalizeStatus status) noexcept {
+  switch (status) {
+    case LocalizeStatus::kLocalized:
+      return "localized";
+    case LocalizeStatus::kNoKeypoints:
+      return "no keypoints";
+    case LocalizeStatus::kNoCandidate:
+      return "no candidate";
+    case LocalizeStatus::kNotVerified:
+      return "not verified";
+  }
+  return "?";
+}
+
+std::vector<uint64_t> keypoints_per_place(const PlaceDbView& db) {
+  std::vector<uint64_t> out(db.place_count());
+  for (std::size_t p = 0; p < out.size(); ++p) out[p] = db.keypoint_count(p);
+  return out;
+}
+
+struct Localizer::State {
+  const PlaceDbView& db;
+  FeatureConfig features;
+  IntensityChannel intensity;
+  PlaceVoter& voter;
+  const DescriptorSectionView* shot_section = nullptr;
+  DescriptorDatabase vote_db;
+  Matcher matcher;
+  ConsistencyGrouping grouping;
+  PointToPlaneIcp icp;
+  // Scratch, kept across calls.
+  PreparedCloud prepared;
+  std::vector<uint32_t> order;  // keypoint positions in random order
+  Keypoints batch;              // cloud indices of one batch
+  DescriptorBlock batch_block, scan_shot, place_shot;
+  std::vector<Match2> matches;
+  std::vector<PlaceVote> votes;
+  std::vector<PlaceScore> candidates;
+  std::vector<Correspondence> correspondences;
+  std::vector<Eigen::Vector3f> scan_positions, place_positions;
+  GroupingResult group;
+  Cloud target;
+  Normals target_normals;
+
+  State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
+        PlaceVoter& v, int workers)
+      : db(d),
+        features(f),
+        intensity(i),
+        voter(v),
+        vote_db(descriptor_dims(DescriptorKind::kIshot, f)),
+        matcher(c.matcher, workers),
+        grouping(c.grouping),
+        icp(c.icp) {}
+
+  // ISHOT(-C) of prepared.keypoints[order[begin..end)] into batch_block.
+  void describe_batch(std::size_t begin, std::size_t end, platform::WorkerPool& pool) {
+    batch.clear();
+    for (std::size_t k = begin; k < end; ++k) batch.push_back(prepared.keypoints[order[k]]);
+    if (intensity == IntensityChannel::kCalibrated) {
+      IshotConfig calibrated = features.ishot;
+      calibrated.intensity_scale = features.calibrated_intensity_scale;
+      compute_ishot(prepared.voxels_calibrated, prepared.normals, *prepared.search_calibrated,
+                    batch, calibrated, pool, batch_block);
+    } else {
+      compute_ishot(prepared.voxels, prepared.normals, *prepared.search, batch, features.ishot,
+                    pool, batch_block);
+    }
+  }
+
+  void collect_votes() {
+    votes.clear();
+    for (std::size_t q = 0; q < batch_block.rows(); ++q) {
+      if (batch_block.status(q) != FeatureStatus::kOk || !matches[q].valid()) continue;
+      votes.push_back({vote_db.entry(matches[q].best).place_id, matches[q].tau()});
+    }
+  }
+
+  void prepare(const Cloud& scan, std::span<const float> calibrated,
+               const Eigen::Vector3f& viewpoint, platform::WorkerPool& pool) {
+    if (intensity == IntensityChannel::kCalibrated && calibrated.size() != scan.size()) {
+      throw std::invalid_argument(
+          "Localizer: the map uses ISHOT-C; give calibrated intensity for every scan point "
+          "(an intensity LUT)");
+    }
+    prepare_cloud(
+        scan, intensity == IntensityChannel::kCalibrated ? calibrated : std::span<const float>(),
+        viewpoint, features, pool, prepared);
+  }
+};
+
+Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
+                     IntensityChannel intensity, const LocalizerConfig& config, PlaceVoter& voter,
+                     int workers)
+    : config_(config) {
+  if (config_.batch_size < 1)
+    throw std::invalid_argument("LocalizerConfig.batch_size must be >= 1");
+  if (config_.max_candidates < 1) {
+    throw std::invalid_argument("LocalizerConfig.max_candidates must be >= 1");
+  }
+  FeatureConfig f = features;
+  f.max_range_m = config_.max_range_m;
+  state_ = std::make_unique<State>(db, f, intensity, config_, voter, workers);
+  const DescriptorSectionView* voting = db.find_descriptors(voting_section(intensity));
+  state_->shot_section = db.find_descriptors(kVerifySection);
+  if (voting == nullptr || state_->shot_section == nullptr) {
+    throw PlaceDbError(std::string("place database lacks the \"") + voting_section(intensity) +
+                           "\" or \"shot\" section",
+                       "section table");
+  }
+  if (voting->dims != descriptor_dims(DescriptorKind::kIshot, f) ||
+      state_->shot_section->dims != kShotDims) {
+    throw PlaceDbError("place database descriptor dims differ from the feature config",
+                       "section table");
+  }
+  DescriptorBlock block;
+  for (std::size_t p = 0; p < db.place_count(); ++p) {
+    copy_rows(*voting, db.keypoint_first(p), db.keypoint_count(p), block);
+    state_->vote_db.add_place(block, static_cast<uint32_t>(p));
+  }
+  state_->batch.reserve(static_cast<std::size_t>(config_.batch_size));
+}
+
+Localizer::~Localizer() = default;
+
+LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> intensity_calibrated,
+                                   const Eigen::Vector3f& viewpoint, platform::WorkerPool& pool) {
+  State& s = *state_;
+  LocalizeResult r;
+  const int64_t t_start = platform::monotonic_ns();
+  s.prepare(scan, intensity_calibrated, viewpoint, pool);
+  r.time_ms.prepare = ms_since(t_start);
+
+  // --- Voting on random batches (Sec. IV-E).
+  const std::size_t n = s.prepared.keypoints.size();
+  random_batch_order(n, config_.seed, s.order);  // localizer/voting: seeded, platform-independent
+  const std::size_t use =
+      config_.max_keypoints > 0 ? std::min(n, static_cast<std::size_t>(config_.max_keypoints)) : n;
+  r.keypoints = static_cast<int>(n);
+  s.voter.reset();
+  const auto batch = static_cast<std::size_t>(config_.batch_size);
+  for (std::size_t begin = 0; begin < use; begin += batch) {
+    const std::size_t end = std::min(use, begin + batch);
+    int64_t t = platform::monotonic_ns();
+    s.describe_batch(begin, end, pool);
+    r.time_ms.describe += ms_since(t);
+    t = platform::monotonic_ns();
+    s.matcher.match(s.vote_db, s.batch_block, pool, s.matches);
+    r.time_ms.match += ms_since(t);
+    t = platform::monotonic_ns();
+    s.collect_votes();
+    s.voter.add_votes(s.votes);
+    r.described += static_cast<int>(s.batch_block.count_ok());
+    ++r.batches;
+    r.decided = s.voter.decided();
+    r.time_ms.vote += ms_since(t);
+    if (r.decided) break;
+  }
+  if (r.described == 0) {
+    r.status = LocalizeStatus::kNoKeypoints;
+    r.time_ms.total = ms_since(t_start);
+    return r;
+  }
+  s.voter.candidates(static_cast<std::size_t>(config_.max_candidates), s.candidates);
+  if (s.candidates.empty()) {
+    r.status = LocalizeStatus::kNoCandidate;
+    r.time_ms.total = ms_since(t_start);
+    return r;
+  }
+  r.place_id = s.db.place_id[s.candidates.front().place];
+  r.probability = s.candidates.front().probability;
+
+  // --- Verification in posterior order (Sec. IV-F).
+  r.status = LocalizeStatus::kNotVerified;
+  bool shot_ready = false;
+  for (const PlaceScore& candidate : s.candidates) {
+    if (candidate.probability < config_.min_probability) break;
+    ++r.candidates_tried;
+    int64_t t = platform::monotonic_ns();
+    if (!shot_ready) {  // SHOT of every scan keypoint, once, only when a candidate is verified
+      compute_shot(s.prepared.voxels, s.prepared.normals, *s.prepared.search, s.prepared.keypoints,
+                   s.features.shot, pool, s.scan_shot);
+      keypoint_positions(s.prepared.voxels, s.prepared.keypoints, s.scan_positions);
+      shot_ready = true;
+    }
+    const std::size_t p = candidate.place;
+    const uint64_t kp_first = s.db.keypoint_first(p), kp_count = s.db.keypoint_count(p);
+    copy_rows(*s.shot_section, kp_first, kp_count, s.place_shot);
+    s.place_positions.resize(kp_count);
+    for (uint64_t i = 0; i < kp_count; ++i) {
+      s.place_positions[i] = {s.db.keypoint_x[kp_first + i], s.db.keypoint_y[kp_first + i],
+                              s.db.keypoint_z[kp_first + i]};
+    }
+    find_correspondences(s.scan_shot, s.place_shot, config_.correspondences, pool,
+                         s.correspondences);
+    s.grouping.run(s.scan_positions, s.place_positions, s.correspondences, s.group);
+    r.time_ms.verify += ms_since(t);
+    if (!s.group.found()) continue;
+
+    t = platform::monotonic_ns();
+    const uint64_t vx_first = s.db.voxel_first(p), vx_count = s.db.voxel_count(p);
+    s.target.resize(vx_count);
+    s.target_normals.resize(vx_count);
+    for (uint64_t i = 0; i < vx_count; ++i) {
+      const uint64_t v = vx_first + i;
+      s.target.x[i] = s.db.voxel_x[v];
+      s.target.y[i] = s.db.voxel_y[v];
+      s.target.z[i] = s.db.voxel_z[v];
+      s.target.intensity[i] = s.db.voxel_intensity[v];
+      s.target_normals.nx[i] = s.db.voxel_nx[v];
+      s.target_normals.ny[i] = s.db.voxel_ny[v];
+      s.target_normals.nz[i] = s.db.voxel_nz[v];
+      s.target_normals.curvature[i] = 0.0f;
+      const bool valid =
+          s.db.voxel_nx[v] != 0.0f || s.db.voxel_ny[v] != 0.0f || s.db.voxel_nz[v] != 0.0f;
+      s.target_normals.valid[i] = valid ? 1 : 0;
+    }
+    const NeighborSearch target_search(s.target);
+    const IcpResult icp = s.icp.align(s.prepared.voxels, s.target, s.target_normals, target_search,
+                                      s.group.T_target_source, pool);
+    r.time_ms.icp += ms_since(t);
+    r.grouping_inliers = static_cast<int>(s.group.inliers.size());
+    r.icp_residual_m2 = icp.residual_m2;
+    r.icp_fitness_m2 = icp.fitness_m2;
+    r.icp_inlier_ratio = icp.inlier_ratio;
+    if (icp.accepted) {
+      r.success = true;
+      r.status = LocalizeStatus::kLocalized;
+      r.T_map_base = icp.T_target_source;
+      r.place_id = s.db.place_id[p];
+      r.probability = candidate.probability;
+      break;
+    }
+  }
+  r.time_ms.total = ms_since(t_start);
+  return r;
+}
+
+void Localizer::vote_all(const Cloud& scan, std::span<const float> intensity_calibrated,
+                         const Eigen::Vector3f& viewpoint, platform::WorkerPool& pool,
+                         std::vector<PlaceVote>& out) {
+  State& s = *state_;
+  s.prepare(scan, intensity_calibrated, viewpoint, pool);
+  const std::size_t n = s.prepared.keypoints.size();
+  s.order.resize(n);
+  for (std::size_t i = 0; i < n; ++i) s.order[i] = static_cast<uint32_t>(i);
+  out.clear();
+  const auto batch = static_cast<std::size_t>(std::max(config_.batch_size, 256));
+  for (std::size_t begin = 0; begin < n; begin += batch) {
+    s.describe_batch(begin, std::min(n, begin + batch), pool);
+    s.matcher.match(s.vote_db, s.batch_block, pool, s.matches);
+    s.collect_votes();
+    out.insert(out.end(), s.votes.begin(), s.votes.end());
+  }
+}
+
+}  // namespace ishot::localizer

@@ -1,0 +1,110 @@
+#pragma once
+// Global localization of one static scan against the place database (paper Sec. IV, Fig. 2):
+//  1. prepare the scan like a place (range cut, 0.4 m voxels, normals, ISS-BR);
+//  2. keypoints in a random order (seeded: same scan + seed = same order), in batches of
+//     batch_size (16, Sec. V-C): ISHOT(-C) for that batch only, 2-NN against the database's
+//     voting rows (eq. 4), the votes {place, tau} into the PlaceVoter, until it is decided or all
+//     keypoints are used (Sec. IV-E);
+//  3. candidates in posterior order: SHOT correspondences scan vs that place, geometric
+//     consistency grouping (Sec. IV-F), point-to-plane ICP of the scan voxels against the place
+//     voxels from the grouping's transform; the first candidate whose ICP is accepted wins.
+// Frames: the scan is in its base frame; T_map_base maps it into the map (world) frame.
+// The database view and the voter must outlive the Localizer. Thread-safety: one localize() at
+// a time. Allocation: the scratch (prepared scan, batch blocks, matches, correspondences, the
+// target cloud and its index, ICP) is kept across calls, so a repeated call allocates only in
+// prepare_cloud's neighbour index and where a scan is larger than any before (measured in
+// docs/localization.md). Deterministic: results do not depend on pool.size().
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "localizer/features/extract.hpp"
+#include "localizer/icp/point_to_plane.hpp"
+#include "localizer/localize/place_voter.hpp"
+#include "localizer/match/matcher.hpp"
+#include "localizer/place_db/place_db.hpp"
+#include "localizer/verify/consistency_grouping.hpp"
+#include "localizer/verify/correspondences.hpp"
+#include "platform/worker_pool.hpp"
+
+namespace ishot::localizer {
+
+struct LocalizerConfig {
+  int batch_size = 16;           // keypoints described and matched per voting step (Sec. V-C)
+  uint64_t seed = 1;             // keypoint order; the same seed gives the same pose bit for bit
+  int max_keypoints = 0;         // > 0: use at most this many (the first in the random order)
+  int max_candidates = 5;        // places verified, best posterior first
+  double min_probability = 0.0;  // candidates below this posterior are not verified
+  float max_range_m = 40.0f;     // scan range cut around the viewpoint (paper Sec. IV-B)
+  CorrespondenceConfig correspondences;  // SHOT scan vs place (k = 1, no NNDR filter)
+  GroupingConfig grouping;               // min cluster 8, consensus 7 m (Sec. V-C)
+  IcpConfig icp;                         // accepted = the eps_ICP test (docs/icp.md)
+  MatcherConfig matcher;
+};
+
+enum class LocalizeStatus : uint8_t {
+  kLocalized = 0,
+  kNoKeypoints,  // the scan gave no usable keypoint / descriptor
+  kNoCandidate,  // no place received a vote
+  kNotVerified,  // every candidate failed grouping or ICP acceptance
+};
+[[nodiscard]] const char* to_string(LocalizeStatus status) noexcept;
+
+struct StageTimesMs {  // wall clock [ms]
+  double prepare = 0, describe = 0, match = 0, vote = 0, verify = 0, icp = 0, total = 0;
+};
+
+struct LocalizeResult {
+  bool success = false;
+  LocalizeStatus status = LocalizeStatus::kNoKeypoints;
+  Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();  // valid when success
+  uint32_t place_id = 0;       // the database's place id (success), else the best candidate's
+  double probability = 0.0;    // that place's posterior when voting stopped
+  double icp_residual_m2 = 0;  // mean squared point-to-plane distance of the ICP inliers
+  double icp_fitness_m2 = 0;   // PCL-style fitness (the eps_ICP test)
+  double icp_inlier_ratio = 0;
+  int grouping_inliers = 0;
+  int keypoints = 0, described = 0, batches = 0, candidates_tried = 0;
+  bool decided = false;  // the voter stopped early
+  StageTimesMs time_ms;
+};
+
+// keypoint_count of every place (the voters' density normalisation).
+[[nodiscard]] std::vector<uint64_t> keypoints_per_place(const PlaceDbView& db);
+
+class Localizer {
+ public:
+  // Builds the voting matcher database from db's voting section (a copy of its ok rows) and the
+  // per-worker scratch for up to `workers`. `features`: the map's (feature_config_from_db).
+  // Throws std::invalid_argument / PlaceDbError on a database without the needed sections.
+  Localizer(const PlaceDbView& db, const FeatureConfig& features, IntensityChannel intensity,
+            const LocalizerConfig& config, PlaceVoter& voter, int workers);
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  // `scan.intensity` raw; `intensity_calibrated` parallel (needed when the map is ISHOT-C);
+  // viewpoint = sensor origin in the base frame. Throws std::invalid_argument on bad input.
+  [[nodiscard]] LocalizeResult localize(const Cloud& scan,
+                                        std::span<const float> intensity_calibrated,
+                                        const Eigen::Vector3f& viewpoint,
+                                        platform::WorkerPool& pool);
+
+  // Training (ishot fit-model): every keypoint of the scan described and matched, no voter,
+  // no verification. out = one vote per ok descriptor, in keypoint order.
+  void vote_all(const Cloud& scan, std::span<const float> intensity_calibrated,
+                const Eigen::Vector3f& viewpoint, platform::WorkerPool& pool,
+                std::vector<PlaceVote>& out);
+
+  [[nodiscard]] const LocalizerConfig& config() const noexcept { return config_; }
+
+ private:
+  struct State;
+  LocalizerConfig config_;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace ishot::localizer

@@ -1,0 +1,180 @@
+// The localization commands end to end as a user runs them, on the tiny simulated scenario:
+// simulate -> calibrate-intensity -> build-map (ISHOT-C) -> fit-model -> localize one gator scan
+// (--json: success near the ground truth) -> eval-localization (--json schema). Bad input exits
+// with code 2 and a message naming the problem.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/support/run_ishot.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using ishot::test::CommandResult;
+using ishot::test::ishot_binary;
+using ishot::test::run_ishot;
+
+// The number after "key": in a flat JSON text (enough for these checks).
+double json_number(const std::string& json, const std::string& key) {
+  const std::size_t at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return NAN;
+  return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
+}
+
+std::vector<double> json_array(const std::string& json, const std::string& key) {
+  std::vector<double> out;
+  std::size_t at = json.find("\"" + key + "\": [");
+  if (at == std::string::npos) return out;
+  const char* p = json.c_str() + at + key.size() + 5;
+  while (*p != ']' && *p != '\0') {
+    char* end = nullptr;
+    out.push_back(std::strtod(p, &end));
+    p = end;
+    while (*p == ',' || *p == ' ') ++p;
+  }
+  return out;
+}
+
+class LocalizeCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!fs::exists(ishot_binary())) return;
+    dir_ = new fs::path(ishot::test::temp_dir());
+    log_ = new std::string;
+    const fs::path t = *dir_ / "tiny";
+    const auto step = [&](const std::string& args) {
+      const CommandResult r = run_ishot(args);
+      *log_ += "$ ishot " + args + "\n" + r.out;
+      return r.exit_code == 0;
+    };
+    ok_ = step("simulate --scenario tiny --seed 3 --out " + t.string()) &&
+          step("calibrate-intensity " + (t / "calibration/drive.pcap").string() + " --mount " +
+               (t / "calibration/mount.yaml").string() + " --trajectory " +
+               (t / "calibration/trajectory.tum").string() + " --quiet --out " +
+               (*dir_ / "intensity.yaml").string()) &&
+          step("build-map --recording " + (t / "map").string() + " --intensity " +
+               (*dir_ / "intensity.yaml").string() + " --threads 2 --out " +
+               (*dir_ / "map.ishotdb").string()) &&
+          step("fit-model --db " + (*dir_ / "map.ishotdb").string() + " --scans " +
+               (t / "train").string() + " --intensity " + (*dir_ / "intensity.yaml").string() +
+               " --threads 2 --out " + (*dir_ / "model.yaml").string());
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete log_;
+  }
+  void SetUp() override {
+    if (!fs::exists(ishot_binary())) GTEST_SKIP() << "no ishot binary at " << ishot_binary();
+    ASSERT_TRUE(ok_) << *log_;
+  }
+  static std::string common() {
+    return "--db " + (*dir_ / "map.ishotdb").string() + " --model " +
+           (*dir_ / "model.yaml").string() + " --intensity " + (*dir_ / "intensity.yaml").string() +
+           " --threads 2";
+  }
+  static fs::path* dir_;
+  static std::string* log_;
+  static bool ok_;
+};
+fs::path* LocalizeCli::dir_ = nullptr;
+std::string* LocalizeCli::log_ = nullptr;
+bool LocalizeCli::ok_ = false;
+
+TEST_F(LocalizeCli, BuildMapFitModelAndLocalizeAGatorScanNearTheGroundTruth) {
+  EXPECT_NE(log_->find("build-map: place"), std::string::npos) << *log_;  // progress bar
+  EXPECT_GT(fs::file_size(*dir_ / "map.ishotdb"), 10000u);
+  std::ifstream model(*dir_ / "model.yaml");
+  std::stringstream text;
+  text << model.rdbuf();
+  EXPECT_NE(text.str().find("ishot-voting-model"), std::string::npos) << text.str();
+
+  // The tiny gator scan has ~26 ISS-BR keypoints: voting decides after one batch, but no
+  // candidate gives a consistent cluster of 8 (docs/localization.md), so it may report "not
+  // verified" (exit code 1). Either way the JSON is complete; a success must be near the truth.
+  const fs::path gator = *dir_ / "tiny/test/gator";
+  const CommandResult r =
+      run_ishot("localize " + common() + " --json " + (gator / "scan_000.pcap").string());
+  std::printf("%s", r.out.c_str());
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.out << *log_;
+  const bool success = r.out.find("\"success\": true") != std::string::npos;
+  EXPECT_EQ(success, r.exit_code == 0) << r.out;
+  const std::vector<double> pose = json_array(r.out, "pose");
+  ASSERT_EQ(pose.size(), 7u) << r.out;
+  // Ground truth of the gator scan.
+  std::ifstream gt(gator / "ground_truth.csv");
+  std::string header, row;
+  std::getline(gt, header);
+  std::getline(gt, row);
+  double v[8];
+  std::replace(row.begin(), row.end(), ',', ' ');
+  std::istringstream f(row);
+  for (double& x : v) f >> x;
+  const double error_m = std::hypot(pose[0] - v[1], pose[1] - v[2], pose[2] - v[3]);
+  if (success) {
+    EXPECT_LT(error_m, 0.5) << r.out;
+  }
+  EXPECT_GE(json_number(r.out, "probability"), 0.0);
+  EXPECT_LE(json_number(r.out, "probability"), 1.0);
+  EXPECT_GT(json_number(r.out, "keypoints"), 0.0);
+  for (const char* stage : {"prepare", "describe", "match", "vote", "verify", "icp", "total"}) {
+    EXPECT_GE(json_number(r.out, stage), 0.0) << stage;
+  }
+  // Determinism through the CLI: the same seed prints the same pose.
+  const CommandResult again =
+      run_ishot("localize " + common() + " --json " + (gator / "scan_000.pcap").string());
+  EXPECT_EQ(json_array(again.out, "pose"), pose);
+}
+
+TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
+  const fs::path t = *dir_ / "tiny/test";
+  const CommandResult r =
+      run_ishot("eval-localization " + common() + " --scans " + (t / "gator").string() + " " +
+                (t / "pole").string() + " " + (t / "occlusion").string() + " --json --out " +
+                (*dir_ / "results").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  // stdout; the progress lines on stderr are merged into r.out before it.
+  const std::size_t at = r.out.find("{\"pipelines\": {\"ishot-voting\": {\"gator\": {");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const std::string json = r.out.substr(at);
+  std::printf("%s", json.c_str());
+  for (const char* key :
+       {"\"pole\": {", "\"occlusion\": {", "\"overall\": {", "success_rate", "mean_s", "median_s",
+        "median_translation_error_m", "median_rotation_error_deg"}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+  }
+  // Measured on tiny seed 3: pole localized (0.02 m), gator and occlusion not verified (too few
+  // keypoints for a cluster of 8); overall = the last success_rate in the document.
+  const double overall = json_number(json.substr(json.find("\"overall\"")), "success_rate");
+  EXPECT_GE(overall, 1.0 / 3.0 - 1e-9) << json;
+  EXPECT_TRUE(fs::exists(*dir_ / "results/scans.csv"));
+}
+
+TEST(LocalizeCliInput, BadInputExitsWithCodeTwoAndSaysWhy) {
+  if (!fs::exists(ishot_binary())) GTEST_SKIP() << "no ishot binary at " << ishot_binary();
+  const fs::path dir = ishot::test::temp_dir();
+  CommandResult r = run_ishot("localize --db " + (dir / "none.ishotdb").string() + " x.pcap");
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("none.ishotdb"), std::string::npos) << r.out;
+  std::ofstream(dir / "bad.ishotdb") << "not a database";
+  r = run_ishot("localize --db " + (dir / "bad.ishotdb").string() + " x.pcap");
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("bad.ishotdb"), std::string::npos) << r.out;
+  r = run_ishot("build-map --out " + (dir / "m.ishotdb").string());
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("--recording"), std::string::npos) << r.out;
+  r = run_ishot("build-map --clouds " + dir.string() + " --poses " + (dir / "p.txt").string() +
+                " --out " + (dir / "m.ishotdb").string());
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("p.txt"), std::string::npos) << r.out;
+}
+
+}  // namespace

@@ -1,0 +1,233 @@
+// ishot eval-localization: the place-recognition evaluation of the paper's Sec. V-C / Table III
+// on static test scans with ground truth (docs/localization.md).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "config/mount_yaml.hpp"
+#include "platform/worker_pool.hpp"
+#include "tools/commands.hpp"
+#include "tools/localize_setup.hpp"
+#include "tools/map_inputs.hpp"
+#include "tools/replay_options.hpp"
+
+namespace ishot::tools {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Options {
+  std::string db, model, intensity, out;
+  std::vector<std::string> scans;
+  double success_radius_m = 3.0;
+  uint64_t seed = 1;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  bool json = false;
+};
+
+struct ScanResult {
+  std::string set;
+  int scan = 0;
+  localizer::LocalizeResult r;
+  double translation_error_m = 0, rotation_error_deg = 0;
+  bool success = false;  // localized and within success_radius_m
+};
+
+std::string number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char text[40];
+  std::snprintf(text, sizeof text, "%.9g", v);
+  return text;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+// {success_rate, mean_s, median_s, median_translation_error_m, median_rotation_error_deg}; the
+// errors are medians over the successful scans (null when none).
+std::string summary_json(const std::vector<const ScanResult*>& rs) {
+  std::vector<double> time_s, t_err, r_err;
+  std::size_t ok = 0;
+  for (const ScanResult* s : rs) {
+    time_s.push_back(s->r.time_ms.total * 1e-3);
+    if (s->success) {
+      ++ok;
+      t_err.push_back(s->translation_error_m);
+      r_err.push_back(s->rotation_error_deg);
+    }
+  }
+  double mean = 0.0;
+  for (double t : time_s) mean += t;
+  mean = time_s.empty() ? NAN : mean / static_cast<double>(time_s.size());
+  return "{\"success_rate\": " +
+         number(rs.empty() ? NAN : static_cast<double>(ok) / static_cast<double>(rs.size())) +
+         ", \"mean_s\": " + number(mean) + ", \"median_s\": " + number(median(time_s)) +
+         ", \"median_translation_error_m\": " + number(median(t_err)) +
+         ", \"median_rotation_error_deg\": " + number(median(r_err)) +
+         ", \"scans\": " + std::to_string(rs.size()) + "}";
+}
+
+void run(const Options& o) {
+  std::vector<ScanSet> sets;
+  for (const std::string& s : o.scans) {
+    ScanSet set = read_scan_set(s, "--scans");
+    for (const ScanSet& other : sets) {
+      if (other.name == set.name) {
+        throw ToolInputError("--scans: two sets named " + set.name +
+                             " (the folder name is the result key)");
+      }
+    }
+    sets.push_back(std::move(set));
+  }
+  if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
+  if (!(o.success_radius_m > 0.0)) throw ToolInputError("--success-radius-m must be > 0");
+  platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-evl", -1});
+  localizer::LocalizerConfig config;
+  config.seed = o.seed;
+  LocalizeSetup setup(o.db, o.model, config, pool.size());
+  const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+  const fs::path out_dir(o.out);
+  fs::create_directories(out_dir);
+
+  std::vector<ScanResult> results;
+  for (const ScanSet& set : sets) {
+    for (std::size_t k = 0; k < set.scans.size(); ++k) {
+      const GroundTruthScan& g = set.scans[k];
+      const ScanCloud scan = assemble_scan_cloud(set.pcap(g), config::read_mount_yaml(set.mount(g)),
+                                                 lut ? &*lut : nullptr);
+      ScanResult s;
+      s.set = set.name;
+      s.scan = g.scan;
+      s.r = setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
+      s.translation_error_m = (s.r.T_map_base.translation() - g.T_world_base.translation()).norm();
+      s.rotation_error_deg =
+          Eigen::AngleAxisd(s.r.T_map_base.linear().transpose() * g.T_world_base.linear()).angle() *
+          180.0 / M_PI;
+      s.success = s.r.success && s.translation_error_m <= o.success_radius_m;
+      results.push_back(s);
+      std::fprintf(stderr, "\reval-localization: %s scan %zu/%zu", set.name.c_str(), k + 1,
+                   set.scans.size());
+    }
+    std::fprintf(stderr, "\n");
+  }
+
+  // Per-scan table with the stage profile (the paper's Fig. 8 data).
+  {
+    std::ofstream csv(out_dir / "scans.csv");
+    csv << "set,scan,success,status,place_id,probability,translation_error_m,rotation_error_deg,"
+           "icp_residual_m2,icp_fitness_m2,keypoints,described,decided,candidates,prepare_ms,"
+           "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms\n";
+    for (const ScanResult& s : results) {
+      const auto& m = s.r.time_ms;
+      csv << s.set << ',' << s.scan << ',' << (s.success ? 1 : 0) << ','
+          << localizer::to_string(s.r.status) << ',' << s.r.place_id << ',' << s.r.probability
+          << ',' << s.translation_error_m << ',' << s.rotation_error_deg << ','
+          << s.r.icp_residual_m2 << ',' << s.r.icp_fitness_m2 << ',' << s.r.keypoints << ','
+          << s.r.described << ',' << (s.r.decided ? 1 : 0) << ',' << s.r.candidates_tried << ','
+          << m.prepare << ',' << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify
+          << ',' << m.icp << ',' << m.total << '\n';
+    }
+    if (!csv) throw std::runtime_error((out_dir / "scans.csv").string() + ": cannot write");
+  }
+  std::string j = "{\"pipelines\": {\"ishot-voting\": {";
+  std::vector<const ScanResult*> all;
+  for (std::size_t s = 0; s < sets.size(); ++s) {
+    std::vector<const ScanResult*> mine;
+    for (const ScanResult& r : results) {
+      if (r.set == sets[s].name) mine.push_back(&r);
+    }
+    all.insert(all.end(), mine.begin(), mine.end());
+    j += (s == 0 ? "" : ", ") + json_string(sets[s].name) + ": " + summary_json(mine);
+  }
+  j += ", \"overall\": " + summary_json(all) + "}}}\n";
+  {
+    std::ofstream out(out_dir / "results.json");
+    out << j;
+    if (!out) throw std::runtime_error((out_dir / "results.json").string() + ": cannot write");
+  }
+  if (o.json) {
+    std::fputs(j.c_str(), stdout);
+    return;
+  }
+  std::printf("%-10s %6s %9s %9s %9s %11s %11s\n", "set", "scans", "success", "mean s", "median s",
+              "med. err m", "med. err deg");
+  const auto row = [](const std::string& name, const std::vector<const ScanResult*>& rs) {
+    std::vector<double> t, te, re;
+    std::size_t ok = 0;
+    for (const ScanResult* s : rs) {
+      t.push_back(s->r.time_ms.total * 1e-3);
+      if (s->success) {
+        ++ok;
+        te.push_back(s->translation_error_m);
+        re.push_back(s->rotation_error_deg);
+      }
+    }
+    double mean = 0;
+    for (double x : t) mean += x;
+    std::printf("%-10s %6zu %8.1f%% %9.3f %9.3f %11.3f %11.3f\n", name.c_str(), rs.size(),
+                100.0 * static_cast<double>(ok) / static_cast<double>(rs.size()),
+                mean / static_cast<double>(t.size()), median(t), median(te), median(re));
+  };
+  for (const ScanSet& set : sets) {
+    std::vector<const ScanResult*> mine;
+    for (const ScanResult& r : results) {
+      if (r.set == set.name) mine.push_back(&r);
+    }
+    row(set.name, mine);
+  }
+  row("overall", all);
+}
+
+}  // namespace
+
+void add_eval_localization_command(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval-localization",
+      "Place-recognition evaluation (paper Sec. V-C, Table III): every static test scan "
+      "localized against the database; success = localized with the pose within 3 m of the "
+      "ground truth; per set and overall: success rate, mean and median time per scan [s] "
+      "(localize() wall clock, without reading the recording), median translation [m] and "
+      "rotation [deg] error of the successes. Writes RESULTS_DIR/results.json and scans.csv "
+      "(per scan, with the per-stage times [ms]); exit code 2 on bad input");
+  cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
+  cmd->add_option("--model", o->model,
+                  "Voting model YAML (ishot fit-model); without it plain vote counting");
+  cmd->add_option("--intensity", o->intensity,
+                  "Intensity LUT YAML; required when the map uses ISHOT-C");
+  cmd->add_option("--scans", o->scans,
+                  "Scan set folders (scan_NNN.pcap, ground_truth.csv, mount.yaml); the folder "
+                  "name is the set's key")
+      ->required()
+      ->expected(1, -1);
+  cmd->add_option("--success-radius-m", o->success_radius_m,
+                  "Success: pose within this distance of the ground truth [m] (paper: 3)")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Keypoint order seed")->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();
+  cmd->add_option("--out", o->out, "Results folder (created)")->required();
+  cmd->add_flag("--json", o->json,
+                "Print {\"pipelines\": {\"ishot-voting\": {SET: {success_rate, mean_s, median_s, "
+                "median_translation_error_m, median_rotation_error_deg, scans}, ..., overall}}}");
+  cmd->callback([o] {
+    try {
+      run(*o);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "\nishot eval-localization: error: %s\n", e.what());
+      throw CLI::RuntimeError(2);
+    }
+  });
+}
+
+}  // namespace ishot::tools

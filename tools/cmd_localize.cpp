@@ -1,0 +1,144 @@
+// ishot localize: one scan (a recording of a static scan, or a cloud file) against the place
+// database (paper Sec. IV; docs/localization.md).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <Eigen/Geometry>
+
+#include "config/mount_yaml.hpp"
+#include "platform/worker_pool.hpp"
+#include "tools/cloud_files.hpp"
+#include "tools/commands.hpp"
+#include "tools/localize_setup.hpp"
+#include "tools/map_inputs.hpp"
+#include "tools/replay_options.hpp"
+
+namespace ishot::tools {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Options {
+  std::string db, model, intensity, mount, scan, cloud, cloud_format = "kitti";
+  uint64_t seed = 1;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  bool json = false;
+};
+
+std::string number(double v) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.9g", v);
+  return text;
+}
+
+void run(const Options& o) {
+  if (o.scan.empty() == o.cloud.empty()) {
+    throw ToolInputError("give either SCAN.pcap or --cloud FILE");
+  }
+  if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
+  localizer::LocalizerConfig config;
+  config.seed = o.seed;
+  platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-loc", -1});
+  LocalizeSetup setup(o.db, o.model, config, pool.size());
+  const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+
+  ScanCloud scan;
+  if (!o.scan.empty()) {
+    require_file(o.scan, "SCAN");
+    fs::path mount = o.mount;
+    if (mount.empty()) {  // scan_NNN.mount.yaml beside the scan, else the folder's mount.yaml
+      const fs::path own = fs::path(o.scan).replace_extension(".mount.yaml");
+      mount = fs::is_regular_file(own) ? own : fs::path(o.scan).parent_path() / "mount.yaml";
+    }
+    require_file(mount, "--mount (or a mount.yaml beside the scan)");
+    scan = assemble_scan_cloud(o.scan, config::read_mount_yaml(mount), lut ? &*lut : nullptr);
+    if (!scan.report.ok()) {
+      std::fprintf(stderr, "localize: warning: the scan is flagged:\n%s\n",
+                   scan.report.summary().c_str());
+    }
+  } else {
+    require_file(o.cloud, "--cloud");
+    if (lut) throw ToolInputError("--intensity applies to recordings (per-beam LUT), not --cloud");
+    scan.cloud = read_cloud(o.cloud, parse_cloud_format(o.cloud_format));
+    scan.viewpoint = Eigen::Vector3f::Zero();  // a cloud file is in its sensor's frame
+  }
+  const localizer::LocalizeResult r =
+      setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
+  const Eigen::Vector3d t = r.T_map_base.translation();
+  const Eigen::Quaterniond q(r.T_map_base.linear());
+  if (o.json) {
+    std::string j = "{\"success\": " + std::string(r.success ? "true" : "false");
+    j += ", \"status\": " + json_string(localizer::to_string(r.status));
+    j += ", \"pose\": [" + number(t.x()) + ", " + number(t.y()) + ", " + number(t.z()) + ", " +
+         number(q.x()) + ", " + number(q.y()) + ", " + number(q.z()) + ", " + number(q.w()) + "]";
+    j += ", \"place_id\": " + std::to_string(r.place_id);
+    j += ", \"probability\": " + number(r.probability);
+    j += ", \"icp_residual\": " + number(r.icp_residual_m2);
+    j += ", \"icp_fitness\": " + number(r.icp_fitness_m2);
+    j += ", \"inlier_ratio\": " + number(r.icp_inlier_ratio);
+    j += ", \"keypoints\": " + std::to_string(r.keypoints);
+    j += ", \"described\": " + std::to_string(r.described);
+    j += ", \"decided\": " + std::string(r.decided ? "true" : "false");
+    j += ", \"candidates_tried\": " + std::to_string(r.candidates_tried);
+    const auto& m = r.time_ms;
+    j += ", \"time_ms\": {\"prepare\": " + number(m.prepare) +
+         ", \"describe\": " + number(m.describe) + ", \"match\": " + number(m.match) +
+         ", \"vote\": " + number(m.vote) + ", \"verify\": " + number(m.verify) +
+         ", \"icp\": " + number(m.icp) + ", \"total\": " + number(m.total) + "}}\n";
+    std::fputs(j.c_str(), stdout);
+  } else {
+    std::printf(
+        "%s: place %u (p = %.3f), pose x %.3f y %.3f z %.3f m, q (%.4f %.4f %.4f %.4f), "
+        "ICP residual %.4f m^2, fitness %.3f m^2; %d/%d keypoints described, %d "
+        "candidates; %.0f ms\n",
+        localizer::to_string(r.status), r.place_id, r.probability, t.x(), t.y(), t.z(), q.x(),
+        q.y(), q.z(), q.w(), r.icp_residual_m2, r.icp_fitness_m2, r.described, r.keypoints,
+        r.candidates_tried, r.time_ms.total);
+  }
+  if (!r.success) throw CLI::RuntimeError(1);
+}
+
+}  // namespace
+
+void add_localize_command(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "localize",
+      "Global localization of one static scan (paper Sec. IV): ISS-BR keypoints in random "
+      "batches of 16, ISHOT 2-NN votes into the place posterior until a place passes xi = 15 %, "
+      "then per candidate SHOT correspondences, geometric consistency grouping and point-to-plane "
+      "ICP against the place (accepted below eps_ICP). Exit code 0 localized, 1 not, 2 bad input");
+  cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
+  cmd->add_option("--model", o->model,
+                  "Voting model YAML (ishot fit-model); without it plain vote counting");
+  cmd->add_option("--intensity", o->intensity,
+                  "Intensity LUT YAML; required when the map uses ISHOT-C");
+  cmd->add_option("--mount", o->mount,
+                  "Mount YAML of the scan (default: SCAN.mount.yaml or mount.yaml beside it)");
+  cmd->add_option("SCAN", o->scan, "Recording of one static scan (.pcap)");
+  cmd->add_option("--cloud", o->cloud, "A cloud file instead (sensor frame)");
+  cmd->add_option("--cloud-format", o->cloud_format, "kitti, pcd or ply")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Keypoint order seed (same seed, same pose)")
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();
+  cmd->add_flag(
+      "--json", o->json,
+      "Print {success, pose: [x y z qx qy qz qw] (map frame, m), place_id, probability, "
+      "icp_residual [m^2], time_ms: {prepare, describe, match, vote, verify, icp, total}}");
+  cmd->callback([o] {
+    try {
+      run(*o);
+    } catch (const CLI::RuntimeError&) {
+      throw;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "ishot localize: error: %s\n", e.what());
+      throw CLI::RuntimeError(2);
+    }
+  });
+}
+
+}  // namespace ishot::tools

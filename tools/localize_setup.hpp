@@ -1,0 +1,33 @@
+#pragma once
+// What `ishot localize`, `eval-localization` and `fit-model` share: the memory-mapped place
+// database, the map's feature settings, the voter (the fitted model's, or plain vote counting
+// without --model) and the Localizer over them. Setup errors throw (ToolInputError,
+// PlaceDbError, VotingModelError) with the file named.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "calib/intensity_lut.hpp"
+#include "localizer/localize/localizer.hpp"
+#include "localizer/localize/map_builder.hpp"
+#include "localizer/place_db/place_db.hpp"
+
+namespace ishot::tools {
+
+struct LocalizeSetup {
+  // `model` empty: CountingVoter (no early decision). `lut` needed when the map is ISHOT-C.
+  LocalizeSetup(const std::filesystem::path& db, const std::string& model,
+                const localizer::LocalizerConfig& config, int workers);
+
+  localizer::MappedPlaceDb db;
+  localizer::DbFeatures features;
+  std::unique_ptr<localizer::PlaceVoter> voter;
+  std::unique_ptr<localizer::Localizer> localizer;
+};
+
+// --intensity: the LUT, required when the map was built with ISHOT-C.
+[[nodiscard]] std::optional<calib::IntensityLut> read_lut_for(const localizer::DbFeatures& f,
+                                                              const std::string& path);
+
+}  // namespace ishot::tools
