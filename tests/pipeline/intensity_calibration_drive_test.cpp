@@ -62,7 +62,7 @@ std::pair<double, double> material_spread(const calib::IntensityLut& learned,
   return {sd(raw), sd(cal)};
 }
 
-// The drive calibrated once with the default config (the two tests below share it).
+// The drive calibrated once with the default config.
 struct DriveRun {
   pipeline::DriveCalibration cal;
   bool progress_monotone = true;
@@ -83,7 +83,7 @@ const DriveRun& drive_run() {
   return run;
 }
 
-TEST(IntensityCalibrationDrive, RecoversTheSimulatorsCurves) {
+TEST(IntensityCalibrationDrive, RecoversTheCurvesAndReducesMaterialSpread) {
   const pipeline::DriveCalibration& cal = drive_run().cal;
   EXPECT_TRUE(drive_run().progress_monotone);
   EXPECT_GT(drive_run().last_progress, 0.5);
@@ -100,13 +100,9 @@ TEST(IntensityCalibrationDrive, RecoversTheSimulatorsCurves) {
       cal.result.iterations, e.mean_abs_error);
   RecordProperty("mae", std::to_string(e.mean_abs_error));
   EXPECT_LT(e.mean_abs_error, 0.03);
-}
-
-// The across-beam spread of one material drops at least 3x (issue 4), at the reflectivities of
-// the site's common ground and wall materials (0.2, 0.35) and a bright one (0.5).
-TEST(IntensityCalibrationDrive, MaterialSpreadAcrossBeamsDropsThreefold) {
-  const pipeline::DriveCalibration& cal = drive_run().cal;
-  const auto truth = config::read_intensity_lut(scenario_dir() / "truth" / "intensity.yaml");
+  // The across-beam spread of one material drops at least 3x (issue 4), at the reflectivities
+  // of the site's common ground and wall materials (0.2, 0.35) and a bright one (0.5). (One test
+  // with the curves: ctest runs every case in its own process, and the drive is the cost.)
   for (const double rho : {0.2, 0.35, 0.5}) {
     const auto [raw_sd, cal_sd] = material_spread(cal.result.lut, truth, rho);
     std::printf("material rho %.2f: across-beam spread raw %.4f, calibrated %.4f (%.1fx)\n", rho,
