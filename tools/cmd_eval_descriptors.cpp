@@ -86,7 +86,8 @@ std::string optional_number(const std::optional<double>& v) {
 // The JSON document; `full` adds the counts and sizes (results.json), without them it is the
 // --json schema {"descriptors": {NAME: {SET: {auc, rel_auc_vs_shot, time_per_scan_s, curve}}}}.
 std::string results_json(const std::vector<DescriptorRun>& runs, const std::vector<ScanSet>& sets,
-                         const DescriptorRun* shot, std::size_t places, bool full) {
+                         const DescriptorRun* shot, std::size_t places, bool full,
+                         const std::string& settings = {}) {
   std::string j = "{\"descriptors\": {";
   for (std::size_t d = 0; d < runs.size(); ++d) {
     const DescriptorRun& run = runs[d];
@@ -131,7 +132,7 @@ std::string results_json(const std::vector<DescriptorRun>& runs, const std::vect
     j += "}";
   }
   j += "}";
-  if (full) j += ", \"places\": " + std::to_string(places) + ", \"tp_radius_m\": 5";
+  if (full) j += ", \"places\": " + std::to_string(places) + settings;
   return j + "}\n";
 }
 
@@ -144,7 +145,33 @@ struct Options {
   std::string out;
   bool json = false;
   double tp_radius_m = 5.0;
+  // Experiment knobs (docs/descriptor-evaluation.md, "Why the small scenario does not show the
+  // paper's ordering"); defaults = the library's.
+  localizer::PlaceCutConfig places;
+  localizer::FeatureConfig features;
 };
+
+// The knobs of this run, so that a results.json says what it measured.
+std::string settings_json(const Options& o) {
+  const localizer::IssConfig& iss = o.features.iss;
+  const auto setting = [](double v) {  // the configs are float: 1.2, not 1.20000005
+    char text[32];
+    std::snprintf(text, sizeof text, "%.7g", v);
+    return std::string(text);
+  };
+  return ", \"tp_radius_m\": " + setting(o.tp_radius_m) +
+         ", \"settings\": {\"place_spacing_m\": " + setting(o.places.spacing_m) +
+         ", \"place_half_window_s\": " +
+         setting(static_cast<double>(o.places.half_window_ns) * 1e-9) +
+         ", \"iss_non_max_radius_m\": " + setting(iss.non_max_radius_m) +
+         ", \"iss_border_radius_m\": " + setting(iss.border_radius_m) +
+         ", \"iss_min_l3_over_l1\": " + setting(iss.min_l3_over_l1) +
+         ", \"iss_density_radius_m\": " + setting(iss.density_radius_m) +
+         ", \"intensity_weight\": " + setting(o.features.ishot.intensity_weight) +
+         ", \"intensity_scale\": " + setting(o.features.ishot.intensity_scale) +
+         ", \"calibrated_intensity_scale\": " + setting(o.features.calibrated_intensity_scale) +
+         "}";
+}
 
 void run(const Options& o) {
   // --- Inputs, all checked before any work.
@@ -200,7 +227,7 @@ void run(const Options& o) {
   const fs::path out_dir(o.out);
   fs::create_directories(out_dir);
 
-  const localizer::FeatureConfig features;
+  const localizer::FeatureConfig& features = o.features;
   localizer::FeatureConfig place_features = features;
   place_features.max_range_m = 0.0f;  // the place cut already dropped measurements beyond 40 m
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-eval", -1});
@@ -310,7 +337,7 @@ void run(const Options& o) {
   {
     const fs::path json_path = out_dir / "results.json";
     std::ofstream out(json_path);
-    out << results_json(runs, sets, shot, places.size(), true);
+    out << results_json(runs, sets, shot, places.size(), true, settings_json(o));
     if (!out) throw std::runtime_error(json_path.string() + ": cannot write");
   }
   std::fprintf(stderr,
@@ -376,6 +403,34 @@ void add_eval_descriptors_command(CLI::App& app) {
   cmd->add_option("--tp-radius-m", o->tp_radius_m,
                   "True positive: matched place centre within this distance of the ground truth "
                   "[m] (paper: 5)")
+      ->capture_default_str();
+  cmd->add_option("--place-spacing-m", o->places.spacing_m,
+                  "Travelled distance between place centres [m]")
+      ->capture_default_str();
+  cmd->add_option_function<double>(
+      "--place-window-s",
+      [o](double s) { o->places.half_window_ns = static_cast<int64_t>(s * 1e9); },
+      "A place takes the points within +- this of its centre's time [s] (default 5)");
+  cmd->add_option("--iss-non-max-m", o->features.iss.non_max_radius_m,
+                  "ISS non-maximum suppression radius [m]")
+      ->capture_default_str();
+  cmd->add_option("--iss-border-m", o->features.iss.border_radius_m,
+                  "ISS-BR boundary test radius [m]; 0 = plain ISS")
+      ->capture_default_str();
+  cmd->add_option("--iss-min-l3-over-l1", o->features.iss.min_l3_over_l1,
+                  "ISS flatness floor l3 >= this * l1; 0 = off (PCL)")
+      ->capture_default_str();
+  cmd->add_option("--iss-density-m", o->features.iss.density_radius_m,
+                  "ISS density-weight radius [m]; 0 = unweighted scatter (PCL)")
+      ->capture_default_str();
+  cmd->add_option("--intensity-weight", o->features.ishot.intensity_weight,
+                  "ISHOT: weight w of the intensity half (shape half sqrt(1 - w^2)), 0..1")
+      ->capture_default_str();
+  cmd->add_option("--intensity-scale", o->features.ishot.intensity_scale,
+                  "ISHOT: raw intensity difference mapped to the histogram's edge")
+      ->capture_default_str();
+  cmd->add_option("--calibrated-intensity-scale", o->features.calibrated_intensity_scale,
+                  "ISHOT-C: calibrated intensity difference mapped to the histogram's edge")
       ->capture_default_str();
   cmd->add_option("--out", o->out, "Results folder (created)")->required();
   cmd->add_flag("--json", o->json,
