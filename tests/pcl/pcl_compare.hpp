@@ -2,6 +2,8 @@
 // Row-by-row agreement of two descriptor sets (ours vs PCL) for the cross-checks: each pair of
 // rows is scaled to unit L2 norm and their L2 distance taken; rows either side marks invalid
 // (our status != kOk, PCL's NaN row) are counted apart, not compared.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -84,6 +86,14 @@ inline std::string describe(const Agreement& a, double tolerance) {
                 a.within, a.compared, tolerance, 100.0 * a.share(), a.mean, a.median, a.max,
                 a.only_pcl, a.only_ours, a.neither);
   return text;
+}
+
+// Prints "key: <describe(a, tolerance)>" and records it as the test's property `key` (the XML
+// report keeps it).
+inline void report(const char* key, const Agreement& a, double tolerance) {
+  const std::string text = describe(a, tolerance);
+  std::printf("%s: %s\n", key, text.c_str());
+  ::testing::Test::RecordProperty(key, text);
 }
 
 }  // namespace ishot::pcl_check

@@ -30,22 +30,10 @@ constexpr float kRadiusM = 7.0f;
 constexpr float kRangeM = 40.0f;
 constexpr double kTolerance = 0.05;  // L2 distance of unit rows
 
-struct PoolHolder {
-  platform::ThreadFactory factory;
-  platform::WorkerPool pool;
-  PoolHolder() : pool(factory, {.workers = 1, .name = "pcl-fpfh"}) {}
-};
-
-void report(const char* key, const Agreement& a, double tolerance) {
-  const std::string text = describe(a, tolerance);
-  std::printf("%s: %s\n", key, text.c_str());
-  ::testing::Test::RecordProperty(key, text);
-}
-
 TEST(PclFpfh, AgreesWithPclFpfhEstimationOnKitti) {
   ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
-  PoolHolder holder;
+  PoolHolder holder("pcl-fpfh");
   const PreparedScan scan = prepare_scan(file, kRangeM, holder.pool);
   const NeighborSearch search(scan.voxels);
   Keypoints keypoints;

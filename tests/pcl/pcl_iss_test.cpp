@@ -36,12 +36,6 @@ using namespace ishot::localizer;
 constexpr float kRangeM = 40.0f;
 constexpr float kMatchM = 0.2f;
 
-struct PoolHolder {
-  platform::ThreadFactory factory;
-  platform::WorkerPool pool;
-  PoolHolder() : pool(factory, {.workers = 1, .name = "pcl-iss"}) {}
-};
-
 Keypoints pcl_iss(const PreparedScan& scan, const IssConfig& config) {
   pcl::ISSKeypoint3D<pcl::PointXYZ, pcl::PointXYZ, pcl::Normal> detector;
   detector.setInputCloud(to_pcl(scan.voxels));
@@ -98,7 +92,7 @@ Overlap compare(const char* key, const PreparedScan& scan, const Keypoints& ours
 TEST(PclIss, PlainIssEqualsPclWithoutBorder) {
   ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
-  PoolHolder holder;
+  PoolHolder holder("pcl-iss");
   const PreparedScan scan = prepare_scan(file, kRangeM, holder.pool);
   const NeighborSearch search(scan.voxels);
   IssConfig config;
@@ -121,7 +115,7 @@ TEST(PclIss, PlainIssEqualsPclWithoutBorder) {
 TEST(PclIss, BorderRemovalDiffersByPclsBand) {
   ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
-  PoolHolder holder;
+  PoolHolder holder("pcl-iss");
   const PreparedScan scan = prepare_scan(file, kRangeM, holder.pool);
   const NeighborSearch search(scan.voxels);
   IssConfig config;  // our defaults: border 1.2 m at pi/2

@@ -20,6 +20,7 @@
 #include "localizer/features/neighbors.hpp"
 #include "localizer/features/normals.hpp"
 #include "localizer/features/voxel_grid.hpp"
+#include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
 
 namespace ishot::pcl_check {
@@ -142,5 +143,13 @@ inline pcl::PointCloud<pcl::Normal>::Ptr to_pcl(const Normals& normals) {
   }
   return out;
 }
+
+// A one-worker pool named `name` with the thread factory it needs (declared first, destroyed
+// last): the cross-checks compare values, so one worker keeps them simple.
+struct PoolHolder {
+  platform::ThreadFactory factory;
+  platform::WorkerPool pool;
+  explicit PoolHolder(const char* name) : pool(factory, {.workers = 1, .name = name}) {}
+};
 
 }  // namespace ishot::pcl_check

@@ -38,12 +38,6 @@ constexpr double kTolerance = 0.05;  // L2 distance of unit rows (the brief's ex
 constexpr int kBins = 11;
 constexpr int kVolumes = 32;
 
-struct PoolHolder {
-  platform::ThreadFactory factory;
-  platform::WorkerPool pool;
-  PoolHolder() : pool(factory, {.workers = 1, .name = "pcl-shot"}) {}
-};
-
 // Bins 0 and 10 of each volume added (see the header comment), as a 32 x 10 vector.
 std::vector<float> fold(std::span<const float> row) {
   std::vector<float> out;
@@ -56,16 +50,10 @@ std::vector<float> fold(std::span<const float> row) {
   return out;
 }
 
-void report(const char* key, const Agreement& a, double tolerance) {
-  const std::string text = describe(a, tolerance);
-  std::printf("%s: %s\n", key, text.c_str());
-  ::testing::Test::RecordProperty(key, text);
-}
-
 TEST(PclShot, AgreesWithPclShotEstimationOnKitti) {
   ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
-  PoolHolder holder;
+  PoolHolder holder("pcl-shot");
   const PreparedScan scan = prepare_scan(file, kRangeM, holder.pool);
   const NeighborSearch search(scan.voxels);
   Keypoints keypoints;
@@ -179,7 +167,7 @@ TEST(PclShot, AgreesWithPclShotEstimationOnKitti) {
 // ISHOT's first 352 values are our SHOT row times sqrt(1 - w^2) (shot.hpp), on the real scan.
 TEST(PclShot, IshotShapeHalfIsShotTimesFactorOnKitti) {
   ISHOT_SHARED_FILE(file, "real-scans/kitti00-start/velodyne/000000.bin");
-  PoolHolder holder;
+  PoolHolder holder("pcl-shot");
   const PreparedScan scan = prepare_scan(file, kRangeM, holder.pool);
   const NeighborSearch search(scan.voxels);
   Keypoints keypoints;

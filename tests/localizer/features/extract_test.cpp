@@ -13,28 +13,16 @@
 
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
+#include "tests/support/kitti_scans.hpp"
 #include "tests/support/shared_data.hpp"
 
 namespace ishot::localizer {
 namespace {
 
-Cloud read_kitti_bin(const std::filesystem::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  float v[4];
-  Cloud cloud;
-  while (file.read(reinterpret_cast<char*>(v), sizeof v)) cloud.push_back(v[0], v[1], v[2], v[3]);
-  return cloud;
-}
+using ishot::test::kitti_feature_config;
+using ishot::test::read_kitti_bin;
 
-// The paper's 40 m crop (Sec. IV-B) keeps the test well under a second; KITTI reflectance is
-// 0..0.99, hence intensity_scale 1.
-constexpr float kCropM = 40.0f;
-FeatureConfig kitti_config() {
-  FeatureConfig config;
-  config.max_range_m = kCropM;
-  config.ishot.intensity_scale = 1.0f;
-  return config;
-}
+constexpr float kCropM = 40.0f;  // kitti_feature_config()'s crop (the paper's, Sec. IV-B)
 
 struct Pools {
   platform::ThreadFactory factory;
@@ -109,7 +97,7 @@ TEST(Extract, KittiScanGivesKeypointsAndOkRowsOfEveryKind) {
   Pools pools;
   const Cloud scan = read_kitti_bin(scan_path);
   ASSERT_EQ(scan.size(), 124668u);  // PROVENANCE.md
-  const FeatureConfig config = kitti_config();
+  const FeatureConfig config = kitti_feature_config();
   // Calibrated channel = the raw one: ISHOT-C must then equal ISHOT exactly.
   PreparedCloud prepared;
   prepare_cloud(scan, scan.intensity, Eigen::Vector3f::Zero(), config, pools.two, prepared);
@@ -152,7 +140,7 @@ TEST(Extract, KittiScanGivesKeypointsAndOkRowsOfEveryKind) {
 TEST(Extract, ResultsDoNotDependOnThePoolSize) {
   ISHOT_SHARED_FILE(scan_path, "real-scans/kitti00-start/velodyne/000000.bin");
   Pools pools;
-  FeatureConfig config = kitti_config();
+  FeatureConfig config = kitti_feature_config();
   config.max_range_m = 15.0f;
   const Cloud scan = read_kitti_bin(scan_path);
   PreparedCloud a, b;

@@ -8,8 +8,12 @@
 
 #include <Eigen/Geometry>
 
+#include "tests/support/feature_scenes.hpp"
+
 namespace ishot::localizer {
 namespace {
+
+using namespace ishot::test;
 
 // Quadruplets (x, +-y, +-z) and (+-x, +-y, z) have a diagonal covariance about the origin (their
 // off-diagonal terms cancel in pairs and the weights R - d are equal inside a quadruplet), so the
@@ -29,26 +33,6 @@ Cloud axis_aligned_set(float x_sign, float z_sign) {
     }
   }
   return c;
-}
-
-Cloud transformed(const Cloud& in, const Eigen::Isometry3f& T) {
-  Cloud out;
-  for (std::size_t i = 0; i < in.size(); ++i) {
-    const Eigen::Vector3f p = T * in.point(i);
-    out.push_back(p.x(), p.y(), p.z(), in.intensity[i]);
-  }
-  return out;
-}
-
-Eigen::Isometry3f random_pose(unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> g(0.0f, 1.0f);
-  Eigen::Quaternionf q(g(rng), g(rng), g(rng), g(rng));
-  q.normalize();
-  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.linear() = q.toRotationMatrix();
-  T.translation() = Eigen::Vector3f(g(rng), g(rng), g(rng)) * 20.0f;
-  return T;
 }
 
 void expect_axes(const ReferenceFrame& frame, const Eigen::Matrix3f& expected_rows, float tol) {
@@ -94,7 +78,7 @@ TEST(ReferenceFrame, RotatesWithTheCloud) {
   const ReferenceFrameConfig config;
   const Cloud base = axis_aligned_set(1.0f, -1.0f);
   for (unsigned seed = 1; seed <= 20; ++seed) {
-    const Eigen::Isometry3f T = random_pose(seed);
+    const Eigen::Isometry3f T = random_pose(seed, 20.0f);
     const Cloud cloud = transformed(base, T);
     const NeighborSearch search(cloud);
     ReferenceFrame frame;

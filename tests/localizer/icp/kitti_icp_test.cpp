@@ -19,47 +19,19 @@
 #include "localizer/icp/point_to_plane.hpp"
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
+#include "tests/support/kitti_scans.hpp"
 #include "tests/support/shared_data.hpp"
 
 namespace ishot::localizer {
 namespace {
 
+using ishot::test::kitti_velo_pose;
+using ishot::test::read_kitti_bin;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 // The paper's range cut (Sec. IV-B: "discard all measurements over 40 m").
 constexpr float kMaxRangeM = 40.0f;
-
-Cloud read_kitti_bin(const std::filesystem::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  float v[4];
-  Cloud cloud;
-  while (file.read(reinterpret_cast<char*>(v), sizeof v)) {
-    if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] <= kMaxRangeM * kMaxRangeM) {
-      cloud.push_back(v[0], v[1], v[2], v[3]);
-    }
-  }
-  return cloud;
-}
-
-Eigen::Isometry3d read_3x4(std::istream& in) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) in >> T.matrix()(r, c);
-  }
-  return T;
-}
-
-// T_w_velo of poses.txt line `line` (0-based).
-Eigen::Isometry3d velo_pose(const std::filesystem::path& poses_path,
-                            const std::filesystem::path& calib_path, int line) {
-  std::ifstream poses(poses_path);
-  Eigen::Isometry3d P = Eigen::Isometry3d::Identity();
-  for (int k = 0; k <= line; ++k) P = read_3x4(poses);
-  std::ifstream calib(calib_path);
-  std::string label;
-  calib >> label;  // "Tr:"
-  return P * read_3x4(calib);
-}
 
 // A voxelised scan (0.4 m, paper Sec. IV-B) with the normals and search the target side needs.
 struct Scan {
@@ -72,7 +44,7 @@ struct Scan {
   }
   static Cloud make_voxels(const std::filesystem::path& path) {
     Cloud out;
-    voxelize(read_kitti_bin(path), {.leaf_size_m = 0.4f}, out);
+    voxelize(read_kitti_bin(path, kMaxRangeM), {.leaf_size_m = 0.4f}, out);
     return out;
   }
 };
@@ -115,8 +87,8 @@ class KittiIcp : public ::testing::Test {
                   const std::filesystem::path& source_path, const std::filesystem::path& poses_path,
                   const std::filesystem::path& calib_path, int target_line, int source_line) {
     Pair pair;
-    pair.T_gt = velo_pose(poses_path, calib_path, target_line).inverse() *
-                velo_pose(poses_path, calib_path, source_line);
+    pair.T_gt = kitti_velo_pose(poses_path, calib_path, target_line).inverse() *
+                kitti_velo_pose(poses_path, calib_path, source_line);
     const Scan target(target_path, two);
     const Scan source(source_path, two);
     PointToPlaneIcp icp;

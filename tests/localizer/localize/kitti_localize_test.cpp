@@ -21,6 +21,7 @@
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
 #include "tests/support/counting_allocator.hpp"
+#include "tests/support/kitti_scans.hpp"
 #include "tests/support/shared_data.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -30,20 +31,7 @@ namespace fs = std::filesystem;
 using namespace ishot::localizer;
 using ishot::platform::ThreadFactory;
 using ishot::platform::WorkerPool;
-
-Cloud read_kitti_bin(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  Cloud c;
-  const std::size_t n = bytes.size() / 16;
-  c.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    float v[4];
-    std::memcpy(v, bytes.data() + 16 * i, sizeof v);
-    c.push_back(v[0], v[1], v[2], v[3]);
-  }
-  return c;
-}
+using ishot::test::read_kitti_bin;
 
 Eigen::Isometry3d parse_3x4(const std::string& text) {
   std::istringstream f(text);
@@ -70,14 +58,6 @@ std::map<int, Eigen::Isometry3d> lidar_poses(const fs::path& dir) {
   return out;
 }
 
-// KITTI reflectance is in [0, 0.99]: intensity differences are mapped with scale 1 (docs).
-FeatureConfig kitti_features() {
-  FeatureConfig f;
-  f.ishot.intensity_scale = 1.0f;
-  f.max_range_m = 40.0f;
-  return f;
-}
-
 class KittiLocalize : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -86,7 +66,7 @@ class KittiLocalize : public ::testing::Test {
     poses_ = new std::map<int, Eigen::Isometry3d>(lidar_poses(dir));
     pool_ = new WorkerPool(ThreadFactory{}, {2, "kitti-test", -1});
     MapBuildConfig config;
-    config.features = kitti_features();
+    config.features = ishot::test::kitti_feature_config();
     config.intensity = IntensityChannel::kRaw;
     MapBuilder builder(config);
     for (const int frame : {0, 94, 198}) {

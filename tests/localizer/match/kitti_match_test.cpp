@@ -14,49 +14,15 @@
 #include "localizer/match/matcher.hpp"
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
+#include "tests/support/kitti_scans.hpp"
 #include "tests/support/shared_data.hpp"
 
 namespace ishot::localizer {
 namespace {
 
-Cloud read_kitti_bin(const std::filesystem::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  float v[4];
-  Cloud cloud;
-  while (file.read(reinterpret_cast<char*>(v), sizeof v)) cloud.push_back(v[0], v[1], v[2], v[3]);
-  return cloud;
-}
-
-Eigen::Isometry3d read_3x4(std::istream& in) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) in >> T.matrix()(r, c);
-  }
-  return T;
-}
-
-// KITTI: T_w_velo(i) = P_i * Tr (real-scans/PROVENANCE.md); poses.txt line k is frame k here.
-Eigen::Isometry3d velo_1_to_velo_0(const std::filesystem::path& poses_path,
-                                   const std::filesystem::path& calib_path) {
-  std::ifstream poses(poses_path);
-  const Eigen::Isometry3d P0 = read_3x4(poses);
-  const Eigen::Isometry3d P1 = read_3x4(poses);
-  std::ifstream calib(calib_path);
-  std::string label;
-  calib >> label;
-  const Eigen::Isometry3d Tr = read_3x4(calib);
-  return (P0 * Tr).inverse() * (P1 * Tr);
-}
-
-// The paper's 40 m crop (Sec. IV-B) keeps the test well under a second; KITTI reflectance is
-// 0..0.99, hence intensity_scale 1.
-constexpr float kCropM = 40.0f;
-FeatureConfig kitti_config() {
-  FeatureConfig config;
-  config.max_range_m = kCropM;
-  config.ishot.intensity_scale = 1.0f;
-  return config;
-}
+using ishot::test::kitti_feature_config;
+using ishot::test::kitti_velo_pose;
+using ishot::test::read_kitti_bin;
 
 struct MutualResult {
   std::size_t mutual = 0, close = 0;  // mutual nearest neighbours; of them within 1.5 m by GT
@@ -108,9 +74,11 @@ TEST(KittiMatch, SamePlaceScansMatchFarAboveChance) {
   ISHOT_SHARED_FILE(calib_path, "real-scans/kitti00-start/calib.txt");
   platform::ThreadFactory factory;
   platform::WorkerPool pool(factory, {.workers = 2});
-  const Eigen::Isometry3d T_0_1 = velo_1_to_velo_0(poses_path, calib_path);
+  // KITTI: T_w_velo(i) = P_i * Tr (real-scans/PROVENANCE.md); poses.txt line k is frame k here.
+  const Eigen::Isometry3d T_0_1 = kitti_velo_pose(poses_path, calib_path, 0).inverse() *
+                                  kitti_velo_pose(poses_path, calib_path, 1);
   ASSERT_NEAR(T_0_1.translation().norm(), 0.86, 0.05);  // PROVENANCE.md: 0.86 m per frame
-  const FeatureConfig config = kitti_config();
+  const FeatureConfig config = kitti_feature_config();
   PreparedCloud scan0, scan1;
   const Cloud cloud0 = read_kitti_bin(path0), cloud1 = read_kitti_bin(path1);
   // No calibration for KITTI: the raw reflectance stands in for both channels.

@@ -16,47 +16,16 @@
 #include "localizer/verify/correspondences.hpp"
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
+#include "tests/support/kitti_scans.hpp"
 #include "tests/support/shared_data.hpp"
 
 namespace ishot::localizer {
 namespace {
 
+using ishot::test::kitti_velo_pose;
+using ishot::test::read_kitti_bin;
+
 constexpr double kPi = 3.14159265358979323846;
-
-Cloud read_kitti_bin(const std::filesystem::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  float v[4];
-  Cloud cloud;
-  while (file.read(reinterpret_cast<char*>(v), sizeof v)) cloud.push_back(v[0], v[1], v[2], v[3]);
-  return cloud;
-}
-
-Eigen::Isometry3d read_3x4(std::istream& in) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) in >> T.matrix()(r, c);
-  }
-  return T;
-}
-
-// T_w_velo = P_k * Tr (real-scans/PROVENANCE.md); poses.txt line k belongs to frame_ids.txt
-// line k, so the frame's line is looked up by name.
-Eigen::Isometry3d T_world_velo(const std::filesystem::path& dir, const std::string& frame) {
-  std::ifstream ids(dir / "frame_ids.txt");
-  std::ifstream poses(dir / "poses.txt");
-  std::string id;
-  while (ids >> id) {
-    const Eigen::Isometry3d P = read_3x4(poses);
-    if (id == frame) {
-      std::ifstream calib(dir / "calib.txt");
-      std::string label;
-      calib >> label;
-      return P * read_3x4(calib);
-    }
-  }
-  ADD_FAILURE() << "frame " << frame << " not in frame_ids.txt";
-  return Eigen::Isometry3d::Identity();
-}
 
 double rotation_error_deg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / kPi;
@@ -132,7 +101,7 @@ TEST(KittiVerify, NearbyScansRecoverGroundTruth) {
     describe_scan(dir, place_id, 40.0f, pool, place);
     describe_scan(dir, scan_id, 40.0f, pool, scan);
     const Eigen::Isometry3d T_gt =
-        T_world_velo(dir, place_id).inverse() * T_world_velo(dir, scan_id);
+        kitti_velo_pose(dir, place_id).inverse() * kitti_velo_pose(dir, scan_id);
     for (const int k : {1, 2, 4}) {
       for (const float resolution : {7.0f, 1.2f}) {
         GroupingConfig config;
@@ -169,7 +138,7 @@ TEST(KittiVerify, TimePerCandidate) {
   describe_scan(dir, "000000", 0.0f, two, place);
   describe_scan(dir, "000001", 0.0f, two, scan);
   const Eigen::Isometry3d T_gt =
-      T_world_velo(dir, "000000").inverse() * T_world_velo(dir, "000001");
+      kitti_velo_pose(dir, "000000").inverse() * kitti_velo_pose(dir, "000001");
   for (const int k : {1, 4}) {
     for (platform::WorkerPool* pool : {&one, &two}) {
       const Timed t = verify(scan, place, k, {}, *pool, 20);
