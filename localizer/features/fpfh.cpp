@@ -1,4 +1,5 @@
 #include "localizer/features/fpfh.hpp"
+#include "localizer/features/fast_atan2.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -27,18 +28,7 @@ int bin_of(float value, float lo, float hi) noexcept {
   return std::clamp(b, 0, kBins - 1);
 }
 
-// atan2 to within 2.1e-4 rad (measured over 2e7 random vectors; a minimax cubic in a^2 on
-// [0, 1]). Only used to pick a theta bin away from its edges, see theta_bin.
-float approx_atan2(float y, float x) noexcept {
-  const float ax = std::fabs(x), ay = std::fabs(y);
-  const float big = std::max(ax, ay), small = std::min(ax, ay);
-  if (big == 0.0f) return 0.0f;
-  const float a = small / big, s = a * a;
-  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
-  if (ay > ax) r = 0.5f * std::numbers::pi_v<float> - r;
-  if (x < 0.0f) r = std::numbers::pi_v<float> - r;
-  return y < 0.0f ? -r : r;
-}
+using detail::fast_atan2;  // only away from a theta bin's edges, see theta_bin
 
 // The theta bin, identical to binning std::atan2(y, x): the fast angle decides unless it lies
 // within kGuardRad of a bin edge (incl. +-pi), where std::atan2 decides. atan2 was a third of the
@@ -47,7 +37,7 @@ int theta_bin(float y, float x) noexcept {
   constexpr float kPi = std::numbers::pi_v<float>;
   constexpr float kGuardRad = 1e-3f;  // ~5x the approximation error
   constexpr float kWidth = 2.0f * kPi / kBins;
-  const float t = (approx_atan2(y, x) + kPi) / kWidth;
+  const float t = (fast_atan2(y, x) + kPi) / kWidth;
   const float to_edge = std::min(t - std::floor(t), std::ceil(t) - t) * kWidth;
   if (to_edge < kGuardRad) return bin_of(std::atan2(y, x), -kPi, kPi);
   return std::clamp(static_cast<int>(std::floor(t)), 0, kBins - 1);

@@ -1,4 +1,5 @@
 #include "localizer/features/iss.hpp"
+#include "localizer/features/fast_atan2.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -22,21 +23,9 @@ void require(bool ok, const std::string& message) {
 
 bool positive(float v) { return v > 0.0f && std::isfinite(v); }
 
-// atan2 to within kAtanErrorRad of std::atan2 (max 2.03e-4 measured over 1.6e8 directions, dense
-// in the ratio min/max, and 2e7 random vectors): a minimax odd polynomial of degree 7 for atan on
-// [0, 1], unfolded by octant. As in fpfh.cpp, used only away from a decision's edge.
-constexpr float kAtanErrorRad = 2.1e-4f;
+using detail::fast_atan2;
+constexpr float kAtanErrorRad = detail::kFastAtan2ErrorRad;
 constexpr float kGapGuardRad = 5.0f * kAtanErrorRad;  // > the 2 kAtanErrorRad a gap can move
-float approx_atan2(float y, float x) noexcept {
-  const float ax = std::fabs(x), ay = std::fabs(y);
-  const float big = std::max(ax, ay), small = std::min(ax, ay);
-  if (big == 0.0f) return 0.0f;
-  const float a = small / big, s = a * a;
-  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
-  if (ay > ax) r = 0.5f * std::numbers::pi_v<float> - r;
-  if (x < 0.0f) r = std::numbers::pi_v<float> - r;
-  return y < 0.0f ? -r : r;
-}
 
 // Largest gap between circularly consecutive angles (in [-pi, pi]), the wrap-around gap
 // included. Sorting was most of the boundary test; instead the angles go into kSectors sectors
@@ -173,13 +162,13 @@ bool is_boundary(const Cloud& cloud, const NeighborSearch& search, const Normals
   const std::size_t count = scratch.along_u.size();
   // Too few neighbours to show the point is surrounded: boundary (PCL: interior).
   if (count + 1 < static_cast<std::size_t>(config.min_neighbors)) return true;
-  // std::atan2 was half of the test. With approx_atan2 each angle is off by <= kAtanErrorRad, the
+  // std::atan2 was half of the test. With fast_atan2 each angle is off by <= kAtanErrorRad, the
   // largest gap by <= 2 kAtanErrorRad; only a gap that close to the threshold needs the exact
   // angles, so the result is that of std::atan2 everywhere.
   const float threshold = config.border_angle_rad;
   scratch.angles.resize(count);
   for (std::size_t k = 0; k < count; ++k) {
-    scratch.angles[k] = approx_atan2(scratch.along_v[k], scratch.along_u[k]);
+    scratch.angles[k] = fast_atan2(scratch.along_v[k], scratch.along_u[k]);
   }
   const float approx_gap = largest_gap(scratch.angles, threshold - kGapGuardRad);
   if (approx_gap > threshold + kGapGuardRad) return true;
