@@ -1,6 +1,7 @@
-# report/: pictures for humans: an RGB image written as PNG and a small line chart (precision-recall
-# curves, calibration plots). libpng is private: <png.h> never appears in a header.
+# report/: pictures for humans: an RGB image written as PNG, a small line chart (precision-recall
+# curves, calibration plots) and a stacked bar chart (time profiles). libpng is private: <png.h>
+# never appears in a header.
 find_package(PNG REQUIRED)
 ishot_library(report
-  SOURCES png.cpp line_plot.cpp
+  SOURCES png.cpp draw.cpp line_plot.cpp bar_chart.cpp
   PRIVATE_DEPS PNG::PNG)
