@@ -26,3 +26,26 @@ if(PCL_FOUND AND ISHOT_PCL_CHECKS)
                                                    OpenMP::OpenMP_CXX)
   ishot_target_defaults(bench_features_pcl)
 endif()
+
+# bench_match: the matcher at paper scale, beside FAISS IndexFlatL2 and hnswlib when their Debian
+# packages are installed (libfaiss-dev, libhnswlib-dev; optional, rows say "not installed").
+if(TARGET bench_match)
+  target_link_libraries(bench_match PRIVATE ishot::localizer_match)
+  find_package(OpenMP QUIET COMPONENTS CXX)
+  find_library(ISHOT_FAISS_LIBRARY faiss)
+  find_package(BLAS QUIET)
+  find_package(LAPACK QUIET)
+  if(EXISTS /usr/include/faiss/IndexFlat.h AND ISHOT_FAISS_LIBRARY AND OpenMP_CXX_FOUND
+     AND BLAS_FOUND AND LAPACK_FOUND)
+    target_compile_definitions(bench_match PRIVATE ISHOT_HAVE_FAISS)
+    target_link_libraries(bench_match PRIVATE ${ISHOT_FAISS_LIBRARY} OpenMP::OpenMP_CXX
+                                              ${LAPACK_LIBRARIES} ${BLAS_LIBRARIES})
+  else()
+    message(STATUS "bench_match: FAISS not found (apt-get install libfaiss-dev)")
+  endif()
+  if(EXISTS /usr/include/hnswlib/hnswlib.h)
+    target_compile_definitions(bench_match PRIVATE ISHOT_HAVE_HNSWLIB)
+  else()
+    message(STATUS "bench_match: hnswlib not found (apt-get install libhnswlib-dev)")
+  endif()
+endif()

@@ -108,7 +108,6 @@ std::span<const float> DescriptorDatabase::row(std::size_t row) const noexcept {
 
 struct Matcher::Scratch {
   RowMatrixf products;            // query_tile x db_tile: q . d
-  std::vector<float> q_norms2;    // per query of the tile
   std::vector<float> cand_value;  // query_tile x candidates: ||d||^2 - 2 q.d, ascending
   std::vector<uint32_t> cand_row;
   std::vector<int> cand_count;
@@ -125,7 +124,6 @@ Matcher::Matcher(const MatcherConfig& config, int workers) : config_(config) {
   const auto k = static_cast<std::size_t>(config.candidates);
   for (auto& s : scratch_) {
     s.products.resize(config.query_tile, config.db_tile);
-    s.q_norms2.resize(q);
     s.cand_value.resize(q * k);
     s.cand_row.resize(q * k);
     s.cand_count.resize(q);
@@ -157,10 +155,6 @@ void Matcher::match(const DescriptorDatabase& db, const DescriptorBlock& queries
   const int dims = db.dims();
   const auto k_max = static_cast<std::size_t>(config_.candidates);
   const auto db_tile = static_cast<std::size_t>(config_.db_tile);
-  // Smaller query tiles when there are few queries, so that every worker gets one.
-  const std::size_t per_worker = (nq + pool.size() - 1) / static_cast<std::size_t>(pool.size());
-  const std::size_t q_tile =
-      std::clamp<std::size_t>(per_worker, 1, static_cast<std::size_t>(config_.query_tile));
   const ConstRowMap all_db(db.data(), static_cast<Eigen::Index>(nd), dims);
   const std::span<const float> d_norms2 = db.squared_norms();
   // Bound on |approximate - exact| of ||q-d||^2 for any summation order of the float products:
@@ -170,75 +164,118 @@ void Matcher::match(const DescriptorDatabase& db, const DescriptorBlock& queries
 
   for (auto& s : scratch_) s.fallbacks = 0;
 
-  pool.parallel_for(nq, q_tile, [&](std::size_t begin, std::size_t end, int worker) {
-    Scratch& s = scratch_[static_cast<std::size_t>(worker)];
+  // Approximate values ||d||^2 - 2 q.d of database rows [d0, d0 + m) for queries [begin, end),
+  // merged into s's ascending candidate lists (list i for query begin + i).
+  auto collect = [&](Scratch& s, std::size_t begin, std::size_t end, std::size_t d0,
+                     std::size_t d_count) {
     const auto n = static_cast<Eigen::Index>(end - begin);
+    const auto m = static_cast<Eigen::Index>(d_count);
     const ConstRowMap q_block(queries.row(begin).data(), n, dims);
+    auto products = s.products.topLeftCorner(n, m);
+    products.noalias() = q_block * all_db.middleRows(static_cast<Eigen::Index>(d0), m).transpose();
     for (std::size_t i = 0; i < end - begin; ++i) {
-      s.q_norms2[i] = static_cast<float>(squared_norm(queries.row(begin + i).data(), dims));
-      s.cand_count[i] = 0;
-    }
-    for (std::size_t d0 = 0; d0 < nd; d0 += db_tile) {
-      const auto m = static_cast<Eigen::Index>(std::min(db_tile, nd - d0));
-      auto products = s.products.topLeftCorner(n, m);
-      products.noalias() =
-          q_block * all_db.middleRows(static_cast<Eigen::Index>(d0), m).transpose();
-      for (std::size_t i = 0; i < end - begin; ++i) {
-        if (queries.status(begin + i) != FeatureStatus::kOk) continue;
-        float* value = s.cand_value.data() + i * k_max;
-        uint32_t* row = s.cand_row.data() + i * k_max;
-        int& count = s.cand_count[i];
-        float worst = count == static_cast<int>(k_max) ? value[k_max - 1]
-                                                       : std::numeric_limits<float>::infinity();
-        const float* p = products.data() + static_cast<Eigen::Index>(i) * products.outerStride();
-        for (Eigen::Index j = 0; j < m; ++j) {
-          const float v = d_norms2[d0 + static_cast<std::size_t>(j)] - 2.0f * p[j];
-          if (!(v < worst)) continue;  // strict: an equal later row never displaces an earlier
-          // Insertion into the ascending list; rows arrive in increasing order, so equal values
-          // stay ordered by row.
-          int pos = std::min(count, static_cast<int>(k_max) - 1);
-          while (pos > 0 && value[pos - 1] > v) {
-            value[pos] = value[pos - 1];
-            row[pos] = row[pos - 1];
-            --pos;
-          }
-          value[pos] = v;
-          row[pos] = static_cast<uint32_t>(d0 + static_cast<std::size_t>(j));
-          if (count < static_cast<int>(k_max)) ++count;
-          if (count == static_cast<int>(k_max)) worst = value[k_max - 1];
+      if (queries.status(begin + i) != FeatureStatus::kOk) continue;
+      float* value = s.cand_value.data() + i * k_max;
+      uint32_t* row = s.cand_row.data() + i * k_max;
+      int& count = s.cand_count[i];
+      float worst = count == static_cast<int>(k_max) ? value[k_max - 1]
+                                                     : std::numeric_limits<float>::infinity();
+      const float* p = products.data() + static_cast<Eigen::Index>(i) * products.outerStride();
+      for (Eigen::Index j = 0; j < m; ++j) {
+        const float v = d_norms2[d0 + static_cast<std::size_t>(j)] - 2.0f * p[j];
+        if (!(v < worst)) continue;  // strict: an equal later row never displaces an earlier
+        // Insertion into the ascending list; rows arrive in increasing order, so equal values
+        // stay ordered by row.
+        int pos = std::min(count, static_cast<int>(k_max) - 1);
+        while (pos > 0 && value[pos - 1] > v) {
+          value[pos] = value[pos - 1];
+          row[pos] = row[pos - 1];
+          --pos;
         }
+        value[pos] = v;
+        row[pos] = static_cast<uint32_t>(d0 + static_cast<std::size_t>(j));
+        if (count < static_cast<int>(k_max)) ++count;
+        if (count == static_cast<int>(k_max)) worst = value[k_max - 1];
       }
     }
-    for (std::size_t i = 0; i < end - begin; ++i) {
-      const std::size_t qi = begin + i;
-      if (queries.status(qi) != FeatureStatus::kOk) continue;
-      const float* q = queries.row(qi).data();
-      Ranked first = kNone;
-      Ranked second = kNone;
+  };
+
+  // The exact answer of query qi from the candidate lists `lists` (entry `i` of each): exact
+  // distances of every candidate, then the proof that no row outside the lists can beat the
+  // exact second. A full list excludes only rows whose approximate values are >= its last one;
+  // that last value must lie beyond the exact second by more than the error bound, else the
+  // exact loop decides.
+  auto finish = [&](std::span<const Scratch> lists, std::size_t i, std::size_t qi,
+                    std::size_t& fallbacks) {
+    const float* q = queries.row(qi).data();
+    Ranked first = kNone;
+    Ranked second = kNone;
+    double last = std::numeric_limits<double>::infinity();  // min over the full lists
+    for (const Scratch& s : lists) {
       const int count = s.cand_count[i];
       for (int c = 0; c < count; ++c) {
         const uint32_t r = s.cand_row[i * k_max + static_cast<std::size_t>(c)];
         offer({exact_dist2(q, db.row(r).data(), dims), r}, first, second);
       }
-      // Rows outside the list have approximate values >= the list's last one; they cannot beat
-      // the exact second unless that last value is within the error bound of it.
       if (count == static_cast<int>(k_max)) {
-        const double q2 = s.q_norms2[i];
-        const double last = q2 + static_cast<double>(s.cand_value[i * k_max + k_max - 1]);
-        const double bound = error_scale * (q2 + static_cast<double>(db.max_squared_norm()));
-        if (!(last - bound > second.dist2)) {
-          ++s.fallbacks;
-          first = kNone;
-          second = kNone;
-          for (std::size_t r = 0; r < nd; ++r) {
-            offer({exact_dist2(q, db.row(r).data(), dims), static_cast<uint32_t>(r)}, first,
-                  second);
-          }
+        last = std::min(last, static_cast<double>(s.cand_value[i * k_max + k_max - 1]));
+      }
+    }
+    if (last != std::numeric_limits<double>::infinity()) {
+      const double q2 = squared_norm(q, dims);
+      const double bound = error_scale * (q2 + static_cast<double>(db.max_squared_norm()));
+      if (!(q2 + last - bound > second.dist2)) {
+        ++fallbacks;
+        first = kNone;
+        second = kNone;
+        for (std::size_t r = 0; r < nd; ++r) {
+          offer({exact_dist2(q, db.row(r).data(), dims), static_cast<uint32_t>(r)}, first, second);
         }
       }
-      out[qi] = to_match(first, second);
     }
-  });
+    out[qi] = to_match(first, second);
+  };
+
+  const auto workers = static_cast<std::size_t>(pool.size());
+  if (nq <= static_cast<std::size_t>(config_.query_tile) && workers > 1) {
+    // Few queries (a scan's batch): all of them form one tile and the workers split the
+    // database, so that it streams from memory once per call instead of once per worker; the
+    // search is then bound by memory bandwidth (832 MB at the paper's scale, Sec. IV-B).
+    // Each worker keeps its own lists; they are merged per query afterwards.
+    for (std::size_t w = 0; w < workers; ++w) {
+      std::fill_n(scratch_[w].cand_count.begin(), nq, 0);
+    }
+    const std::size_t tiles = (nd + db_tile - 1) / db_tile;
+    pool.parallel_for(tiles, 1, [&](std::size_t begin, std::size_t end, int worker) {
+      Scratch& s = scratch_[static_cast<std::size_t>(worker)];
+      for (std::size_t t = begin; t < end; ++t) {
+        collect(s, 0, nq, t * db_tile, std::min(db_tile, nd - t * db_tile));
+      }
+    });
+    const std::span<const Scratch> lists(scratch_.data(), workers);
+    pool.parallel_for(nq, 1, [&](std::size_t begin, std::size_t end, int worker) {
+      Scratch& s = scratch_[static_cast<std::size_t>(worker)];
+      for (std::size_t qi = begin; qi < end; ++qi) {
+        if (queries.status(qi) == FeatureStatus::kOk) finish(lists, qi, qi, s.fallbacks);
+      }
+    });
+  } else {
+    // Many queries: compute-bound; each worker takes query tiles against the whole database.
+    const std::size_t per_worker = (nq + workers - 1) / workers;
+    const std::size_t q_tile =
+        std::clamp<std::size_t>(per_worker, 1, static_cast<std::size_t>(config_.query_tile));
+    pool.parallel_for(nq, q_tile, [&](std::size_t begin, std::size_t end, int worker) {
+      Scratch& s = scratch_[static_cast<std::size_t>(worker)];
+      std::fill_n(s.cand_count.begin(), end - begin, 0);
+      for (std::size_t d0 = 0; d0 < nd; d0 += db_tile) {
+        collect(s, begin, end, d0, std::min(db_tile, nd - d0));
+      }
+      const std::span<const Scratch> own(&s, 1);
+      for (std::size_t i = 0; i < end - begin; ++i) {
+        if (queries.status(begin + i) == FeatureStatus::kOk) finish(own, i, begin + i, s.fallbacks);
+      }
+    });
+  }
   for (const auto& s : scratch_) fallbacks_ += s.fallbacks;
 }
 
