@@ -1,6 +1,7 @@
 // ishot eval-localization: the place-recognition evaluation of the paper's Sec. V-C / Table III
 // on static test scans with ground truth (docs/localization.md).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,10 +9,13 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "config/mount_yaml.hpp"
 #include "platform/worker_pool.hpp"
+#include "report/bar_chart.hpp"
+#include "report/line_plot.hpp"
 #include "tools/commands.hpp"
 #include "tools/localize_setup.hpp"
 #include "tools/map_inputs.hpp"
@@ -78,6 +82,47 @@ std::string summary_json(const std::vector<const ScanResult*>& rs) {
          ", \"scans\": " + std::to_string(rs.size()) + "}";
 }
 
+// RESULTS_DIR/profile.png, the paper's Fig. 8 (profiled performance in ms) per scan set: one bar
+// per set and one for all scans, each segment a stage's mean localize() time over those scans.
+void write_profile_png(const fs::path& path, const std::vector<ScanSet>& sets,
+                       const std::vector<ScanResult>& results) {
+  using Ms = localizer::StageTimesMs;
+  constexpr std::array<std::pair<const char*, double Ms::*>, 6> kStages{
+      {{"Prepare", &Ms::prepare},
+       {"Describe", &Ms::describe},
+       {"Match", &Ms::match},
+       {"Vote", &Ms::vote},
+       {"Verify", &Ms::verify},
+       {"ICP", &Ms::icp}}};
+  std::vector<report::BarKind> kinds;
+  for (std::size_t k = 0; k < kStages.size(); ++k) {
+    kinds.push_back({kStages[k].first, report::palette_colour(static_cast<int>(k))});
+  }
+  std::vector<report::BarRow> rows;
+  const auto add_row = [&](const std::string& label, const std::string* set) {
+    report::BarRow row{label, std::vector<double>(kStages.size(), 0.0)};
+    std::size_t n = 0;
+    for (const ScanResult& r : results) {
+      if (set != nullptr && r.set != *set) continue;
+      ++n;
+      for (std::size_t k = 0; k < kStages.size(); ++k) {
+        row.values[k] += r.r.time_ms.*kStages[k].second;
+      }
+    }
+    if (n == 0) return;  // a set without scans has no mean
+    for (double& v : row.values) v /= static_cast<double>(n);
+    rows.push_back(std::move(row));
+  };
+  for (const ScanSet& set : sets) add_row(set.name, &set.name);
+  add_row("overall", nullptr);
+  if (rows.empty()) return;
+  report::BarChartConfig chart;
+  chart.title = "Profiled performance (ms), mean per scan";
+  chart.legend_columns = 3;
+  chart.height_px = std::min(8000, 150 + 48 * static_cast<int>(rows.size()));
+  report::write_bar_chart_png(path, chart, kinds, rows);
+}
+
 void run(const Options& o) {
   std::vector<ScanSet> sets;
   for (const std::string& s : o.scans) {
@@ -140,6 +185,7 @@ void run(const Options& o) {
     }
     if (!csv) throw std::runtime_error((out_dir / "scans.csv").string() + ": cannot write");
   }
+  write_profile_png(out_dir / "profile.png", sets, results);
   std::string j = "{\"pipelines\": {\"ishot-voting\": {";
   std::vector<const ScanResult*> all;
   for (std::size_t s = 0; s < sets.size(); ++s) {
@@ -200,7 +246,9 @@ void add_eval_localization_command(CLI::App& app) {
       "ground truth; per set and overall: success rate, mean and median time per scan [s] "
       "(localize() wall clock, without reading the recording), median translation [m] and "
       "rotation [deg] error of the successes. Writes RESULTS_DIR/results.json and scans.csv "
-      "(per scan, with the per-stage times [ms]); exit code 2 on bad input");
+      "(per scan, with the per-stage times [ms]) and profile.png (paper Fig. 8: per set and "
+      "overall, the mean time [ms] of each stage - prepare, describe, match, vote, verify, icp - "
+      "as one stacked bar); exit code 2 on bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
   cmd->add_option("--model", o->model,
                   "Voting model YAML (ishot fit-model); without it plain vote counting");

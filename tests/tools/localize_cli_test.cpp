@@ -1,10 +1,11 @@
 // The localization commands end to end as a user runs them, on the tiny simulated scenario:
 // simulate -> calibrate-intensity -> build-map (ISHOT-C) -> fit-model -> localize one gator scan
-// (--json: success near the ground truth) -> eval-localization (--json schema). Bad input exits
-// with code 2 and a message naming the problem.
+// (--json: success near the ground truth) -> eval-localization (--json schema, scans.csv and the
+// profile.png header). Bad input exits with code 2 and a message naming the problem.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +29,24 @@ double json_number(const std::string& json, const std::string& key) {
   const std::size_t at = json.find("\"" + key + "\": ");
   if (at == std::string::npos) return NAN;
   return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
+}
+
+// Width and height from a PNG's signature and leading IHDR chunk (8-bit RGB, as report/png writes),
+// or {-1, -1} when the file is not such a PNG. tests/tools links no PNG decoder.
+std::array<long, 2> png_size(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::array<unsigned char, 26> b{};
+  in.read(reinterpret_cast<char*>(b.data()), b.size());
+  constexpr std::array<unsigned char, 16> kHead{0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n',
+                                                0,    0,   0,   13,  'I',  'H',  'D',  'R'};
+  if (!in || !std::equal(kHead.begin(), kHead.end(), b.begin()) || b[24] != 8 || b[25] != 2) {
+    return {-1, -1};
+  }
+  const auto be32 = [&](std::size_t at) {
+    return static_cast<long>(b[at]) << 24 | static_cast<long>(b[at + 1]) << 16 |
+           static_cast<long>(b[at + 2]) << 8 | static_cast<long>(b[at + 3]);
+  };
+  return {be32(16), be32(20)};
 }
 
 std::vector<double> json_array(const std::string& json, const std::string& key) {
@@ -156,6 +175,9 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
   const double overall = json_number(json.substr(json.find("\"overall\"")), "success_rate");
   EXPECT_GE(overall, 1.0 / 3.0 - 1e-9) << json;
   EXPECT_TRUE(fs::exists(*dir_ / "results/scans.csv"));
+  // The Fig. 8 profile: 900 px wide (BarChartConfig's default), 150 + 48 px per bar, four bars
+  // (gator, pole, occlusion, overall).
+  EXPECT_EQ(png_size(*dir_ / "results/profile.png"), (std::array<long, 2>{900, 150 + 48 * 4}));
 }
 
 TEST(LocalizeCliInput, BadInputExitsWithCodeTwoAndSaysWhy) {
