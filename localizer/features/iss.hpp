@@ -28,7 +28,7 @@ namespace ishot::localizer {
 
 struct IssConfig {
   float salient_radius_m = 2.4f;  // paper Sec. IV-B
-  float non_max_radius_m = 1.2f;  // non-maximum suppression of l3
+  float non_max_radius_m = 0.8f;  // non-maximum suppression of l3 (docs/descriptor-evaluation.md)
   float gamma_21 = 0.975f;        // Zhong's and PCL's default
   float gamma_32 = 0.975f;
   int min_neighbors = 5;         // within the salient and the non-max radius, query included

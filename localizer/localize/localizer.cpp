@@ -72,6 +72,7 @@ struct Localizer::State {
   std::vector<Correspondence> correspondences;
   std::vector<Eigen::Vector3f> scan_positions, place_positions;
   GroupingResult group;
+  bool scan_shot_ready = false;  // scan_shot / scan_positions hold this scan's SHOT
   Cloud target;
   Normals target_normals;
 
@@ -106,6 +107,97 @@ struct Localizer::State {
     for (std::size_t q = 0; q < batch_block.rows(); ++q) {
       if (batch_block.status(q) != FeatureStatus::kOk || !matches[q].valid()) continue;
       votes.push_back({vote_db.entry(matches[q].best).place_id, matches[q].tau()});
+    }
+  }
+
+  // Voting batches from position `next` until the voter is decided or `use` keypoints are
+  // described; returns voter.decided().
+  bool vote(std::size_t& next, std::size_t use, const LocalizerConfig& config,
+            platform::WorkerPool& pool, LocalizeResult& r) {
+    while (next < use && !voter.decided()) vote_batch(next, use, config, pool, r);
+    return voter.decided();
+  }
+
+  // One batch: keypoints order[next, next + batch_size) described, matched and voted.
+  void vote_batch(std::size_t& next, std::size_t use, const LocalizerConfig& config,
+                  platform::WorkerPool& pool, LocalizeResult& r) {
+    const std::size_t end = std::min(use, next + static_cast<std::size_t>(config.batch_size));
+    int64_t t = platform::monotonic_ns();
+    describe_batch(next, end, pool);
+    r.time_ms.describe += ms_since(t);
+    t = platform::monotonic_ns();
+    matcher.match(vote_db, batch_block, pool, matches);
+    r.time_ms.match += ms_since(t);
+    t = platform::monotonic_ns();
+    collect_votes();
+    voter.add_votes(votes);
+    r.described += static_cast<int>(batch_block.count_ok());
+    ++r.batches;
+    r.time_ms.vote += ms_since(t);
+    next = end;
+  }
+
+  // SHOT correspondences scan vs the candidate place, consistency grouping, ICP from the
+  // grouping's transform (Sec. IV-F); fills r's pose and ICP fields. True when ICP accepts.
+  bool verify(const PlaceScore& candidate, const LocalizerConfig& config,
+              platform::WorkerPool& pool, LocalizeResult& r) {
+    ++r.candidates_tried;
+    int64_t t = platform::monotonic_ns();
+    if (!scan_shot_ready) {  // SHOT of every scan keypoint, once per scan, only when needed
+      compute_shot(prepared.voxels, prepared.normals, *prepared.search, prepared.keypoints,
+                   features.shot, pool, scan_shot);
+      keypoint_positions(prepared.voxels, prepared.keypoints, scan_positions);
+      scan_shot_ready = true;
+    }
+    const std::size_t p = candidate.place;
+    const uint64_t kp_first = db.keypoint_first(p), kp_count = db.keypoint_count(p);
+    copy_rows(*shot_section, kp_first, kp_count, place_shot);
+    place_positions.resize(kp_count);
+    for (uint64_t i = 0; i < kp_count; ++i) {
+      place_positions[i] = {db.keypoint_x[kp_first + i], db.keypoint_y[kp_first + i],
+                            db.keypoint_z[kp_first + i]};
+    }
+    find_correspondences(scan_shot, place_shot, config.correspondences, pool, correspondences);
+    grouping.run(scan_positions, place_positions, correspondences, group);
+    r.time_ms.verify += ms_since(t);
+    if (!group.found()) return false;
+
+    t = platform::monotonic_ns();
+    load_target(p);
+    const NeighborSearch target_search(target);
+    const IcpResult icp_result = icp.align(prepared.voxels, target, target_normals, target_search,
+                                           group.T_target_source, pool);
+    r.time_ms.icp += ms_since(t);
+    r.grouping_inliers = static_cast<int>(group.inliers.size());
+    r.icp_residual_m2 = icp_result.residual_m2;
+    r.icp_fitness_m2 = icp_result.fitness_m2;
+    r.icp_inlier_ratio = icp_result.inlier_ratio;
+    if (!icp_result.accepted) return false;
+    r.success = true;
+    r.status = LocalizeStatus::kLocalized;
+    r.T_map_base = icp_result.T_target_source;
+    r.place_id = db.place_id[p];
+    r.probability = candidate.probability;
+    return true;
+  }
+
+  // The place's stored voxels and normals into target / target_normals (the ICP target).
+  void load_target(std::size_t p) {
+    const uint64_t first = db.voxel_first(p), count = db.voxel_count(p);
+    target.resize(count);
+    target_normals.resize(count);
+    for (uint64_t i = 0; i < count; ++i) {
+      const uint64_t v = first + i;
+      target.x[i] = db.voxel_x[v];
+      target.y[i] = db.voxel_y[v];
+      target.z[i] = db.voxel_z[v];
+      target.intensity[i] = db.voxel_intensity[v];
+      target_normals.nx[i] = db.voxel_nx[v];
+      target_normals.ny[i] = db.voxel_ny[v];
+      target_normals.nz[i] = db.voxel_nz[v];
+      target_normals.curvature[i] = 0.0f;
+      const bool valid = db.voxel_nx[v] != 0.0f || db.voxel_ny[v] != 0.0f || db.voxel_nz[v] != 0.0f;
+      target_normals.valid[i] = valid ? 1 : 0;
     }
   }
 
@@ -162,109 +254,55 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   LocalizeResult r;
   const int64_t t_start = platform::monotonic_ns();
   s.prepare(scan, intensity_calibrated, viewpoint, pool);
+  s.scan_shot_ready = false;
   r.time_ms.prepare = ms_since(t_start);
 
-  // --- Voting on random batches (Sec. IV-E).
+  // --- Voting on random batches (Sec. IV-E), verification in posterior order (Sec. IV-F).
+  // Decided: the best place is verified; a failure rejects it in the voter (posterior 0, the
+  // rest renormalised), so either another place now passes xi and is verified next, or voting
+  // resumes on the remaining keypoints. Every keypoint used and undecided: the places by vote
+  // score. At most max_candidates verifications per scan.
   const std::size_t n = s.prepared.keypoints.size();
   random_batch_order(n, config_.seed, s.order);  // localizer/voting: seeded, platform-independent
   const std::size_t use =
       config_.max_keypoints > 0 ? std::min(n, static_cast<std::size_t>(config_.max_keypoints)) : n;
   r.keypoints = static_cast<int>(n);
   s.voter.reset();
-  const auto batch = static_cast<std::size_t>(config_.batch_size);
-  for (std::size_t begin = 0; begin < use; begin += batch) {
-    const std::size_t end = std::min(use, begin + batch);
-    int64_t t = platform::monotonic_ns();
-    s.describe_batch(begin, end, pool);
-    r.time_ms.describe += ms_since(t);
-    t = platform::monotonic_ns();
-    s.matcher.match(s.vote_db, s.batch_block, pool, s.matches);
-    r.time_ms.match += ms_since(t);
-    t = platform::monotonic_ns();
-    s.collect_votes();
-    s.voter.add_votes(s.votes);
-    r.described += static_cast<int>(s.batch_block.count_ok());
-    ++r.batches;
-    r.decided = s.voter.decided();
-    r.time_ms.vote += ms_since(t);
-    if (r.decided) break;
-  }
-  if (r.described == 0) {
-    r.status = LocalizeStatus::kNoKeypoints;
-    r.time_ms.total = ms_since(t_start);
-    return r;
-  }
-  s.voter.candidates(static_cast<std::size_t>(config_.max_candidates), s.candidates);
-  if (s.candidates.empty()) {
-    r.status = LocalizeStatus::kNoCandidate;
-    r.time_ms.total = ms_since(t_start);
-    return r;
-  }
-  r.place_id = s.db.place_id[s.candidates.front().place];
-  r.probability = s.candidates.front().probability;
-
-  // --- Verification in posterior order (Sec. IV-F).
-  r.status = LocalizeStatus::kNotVerified;
-  bool shot_ready = false;
-  for (const PlaceScore& candidate : s.candidates) {
-    if (candidate.probability < config_.min_probability) break;
-    ++r.candidates_tried;
-    int64_t t = platform::monotonic_ns();
-    if (!shot_ready) {  // SHOT of every scan keypoint, once, only when a candidate is verified
-      compute_shot(s.prepared.voxels, s.prepared.normals, *s.prepared.search, s.prepared.keypoints,
-                   s.features.shot, pool, s.scan_shot);
-      keypoint_positions(s.prepared.voxels, s.prepared.keypoints, s.scan_positions);
-      shot_ready = true;
-    }
-    const std::size_t p = candidate.place;
-    const uint64_t kp_first = s.db.keypoint_first(p), kp_count = s.db.keypoint_count(p);
-    copy_rows(*s.shot_section, kp_first, kp_count, s.place_shot);
-    s.place_positions.resize(kp_count);
-    for (uint64_t i = 0; i < kp_count; ++i) {
-      s.place_positions[i] = {s.db.keypoint_x[kp_first + i], s.db.keypoint_y[kp_first + i],
-                              s.db.keypoint_z[kp_first + i]};
-    }
-    find_correspondences(s.scan_shot, s.place_shot, config_.correspondences, pool,
-                         s.correspondences);
-    s.grouping.run(s.scan_positions, s.place_positions, s.correspondences, s.group);
-    r.time_ms.verify += ms_since(t);
-    if (!s.group.found()) continue;
-
-    t = platform::monotonic_ns();
-    const uint64_t vx_first = s.db.voxel_first(p), vx_count = s.db.voxel_count(p);
-    s.target.resize(vx_count);
-    s.target_normals.resize(vx_count);
-    for (uint64_t i = 0; i < vx_count; ++i) {
-      const uint64_t v = vx_first + i;
-      s.target.x[i] = s.db.voxel_x[v];
-      s.target.y[i] = s.db.voxel_y[v];
-      s.target.z[i] = s.db.voxel_z[v];
-      s.target.intensity[i] = s.db.voxel_intensity[v];
-      s.target_normals.nx[i] = s.db.voxel_nx[v];
-      s.target_normals.ny[i] = s.db.voxel_ny[v];
-      s.target_normals.nz[i] = s.db.voxel_nz[v];
-      s.target_normals.curvature[i] = 0.0f;
-      const bool valid =
-          s.db.voxel_nx[v] != 0.0f || s.db.voxel_ny[v] != 0.0f || s.db.voxel_nz[v] != 0.0f;
-      s.target_normals.valid[i] = valid ? 1 : 0;
-    }
-    const NeighborSearch target_search(s.target);
-    const IcpResult icp = s.icp.align(s.prepared.voxels, s.target, s.target_normals, target_search,
-                                      s.group.T_target_source, pool);
-    r.time_ms.icp += ms_since(t);
-    r.grouping_inliers = static_cast<int>(s.group.inliers.size());
-    r.icp_residual_m2 = icp.residual_m2;
-    r.icp_fitness_m2 = icp.fitness_m2;
-    r.icp_inlier_ratio = icp.inlier_ratio;
-    if (icp.accepted) {
-      r.success = true;
-      r.status = LocalizeStatus::kLocalized;
-      r.T_map_base = icp.T_target_source;
-      r.place_id = s.db.place_id[p];
-      r.probability = candidate.probability;
+  r.status = LocalizeStatus::kNoCandidate;
+  std::size_t next = 0;  // position in s.order of the next keypoint to describe
+  bool first_decision = true;
+  while (r.candidates_tried < config_.max_candidates) {
+    // After a rejection at least one more batch: the renormalised posterior of the first batch
+    // alone would send the whole verification budget to its runners-up.
+    if (r.candidates_tried > 0 && next < use) s.vote_batch(next, use, config_, pool, r);
+    const bool decided = s.vote(next, use, config_, pool, r);
+    if (first_decision) r.decided = decided, first_decision = false;
+    if (r.described == 0) {
+      r.status = LocalizeStatus::kNoKeypoints;
       break;
     }
+    const int budget = config_.max_candidates - r.candidates_tried;
+    s.voter.candidates(decided ? 1 : static_cast<std::size_t>(budget), s.candidates);
+    if (s.candidates.empty()) break;
+    if (r.candidates_tried == 0) {
+      r.place_id = s.db.place_id[s.candidates.front().place];
+      r.probability = s.candidates.front().probability;
+    }
+    bool below_min = false;
+    for (const PlaceScore& candidate : s.candidates) {
+      if (candidate.probability < config_.min_probability) {
+        below_min = true;
+        break;
+      }
+      if (s.verify(candidate, config_, pool, r)) {
+        r.time_ms.total = ms_since(t_start);
+        return r;
+      }
+      s.voter.reject(candidate.place);
+    }
+    if (!decided || below_min) break;  // undecided = every keypoint used, score order tried
   }
+  if (r.candidates_tried > 0) r.status = LocalizeStatus::kNotVerified;
   r.time_ms.total = ms_since(t_start);
   return r;
 }

@@ -5,9 +5,13 @@
 //     batch_size (16, Sec. V-C): ISHOT(-C) for that batch only, 2-NN against the database's
 //     voting rows (eq. 4), the votes {place, tau} into the PlaceVoter, until it is decided or all
 //     keypoints are used (Sec. IV-E);
-//  3. candidates in posterior order: SHOT correspondences scan vs that place, geometric
-//     consistency grouping (Sec. IV-F), point-to-plane ICP of the scan voxels against the place
-//     voxels from the grouping's transform; the first candidate whose ICP is accepted wins.
+//  3. once decided, the best place is verified: SHOT correspondences scan vs that place,
+//     geometric consistency grouping (Sec. IV-F), point-to-plane ICP of the scan voxels against
+//     the place voxels from the grouping's transform; accepted ICP = the answer. A failed place
+//     is rejected in the voter (posterior 0, the rest renormalised) and voting goes on: another
+//     place above xi is verified next, else the remaining keypoints are voted. With every
+//     keypoint used and no decision, the places are verified by vote score. At most
+//     max_candidates verifications per scan.
 // Frames: the scan is in its base frame; T_map_base maps it into the map (world) frame.
 // The database view and the voter must outlive the Localizer. Thread-safety: one localize() at
 // a time. Allocation: the scratch (prepared scan, batch blocks, matches, correspondences, the
@@ -36,7 +40,7 @@ struct LocalizerConfig {
   int batch_size = 16;           // keypoints described and matched per voting step (Sec. V-C)
   uint64_t seed = 1;             // keypoint order; the same seed gives the same pose bit for bit
   int max_keypoints = 0;         // > 0: use at most this many (the first in the random order)
-  int max_candidates = 5;        // places verified, best posterior first
+  int max_candidates = 10;       // verifications per scan, at most
   double min_probability = 0.0;  // candidates below this posterior are not verified
   float max_range_m = 40.0f;     // scan range cut around the viewpoint (paper Sec. IV-B)
   CorrespondenceConfig correspondences;  // SHOT scan vs place (k = 1, no NNDR filter)
@@ -68,7 +72,7 @@ struct LocalizeResult {
   double icp_inlier_ratio = 0;
   int grouping_inliers = 0;
   int keypoints = 0, described = 0, batches = 0, candidates_tried = 0;
-  bool decided = false;  // the voter stopped early
+  bool decided = false;  // the voter stopped before the last keypoint (the first time)
   StageTimesMs time_ms;
 };
 

@@ -21,6 +21,7 @@ class ModelVoter final : public PlaceVoter {
   void reset() override;
   void add_votes(std::span<const PlaceVote> votes) override;
   [[nodiscard]] bool decided() const override { return voter_.decided(); }
+  void reject(uint32_t place) override { voter_.reject(place); }
   void candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const override;
 
   [[nodiscard]] const Voter& voter() const noexcept { return voter_; }

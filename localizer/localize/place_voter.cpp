@@ -8,7 +8,10 @@ namespace ishot::localizer {
 
 CountingVoter::CountingVoter(std::span<const uint64_t> keypoints_per_place,
                              const CountingVoterConfig& config)
-    : config_(config), weight_(keypoints_per_place.size()), score_(keypoints_per_place.size()) {
+    : config_(config),
+      weight_(keypoints_per_place.size()),
+      score_(keypoints_per_place.size()),
+      rejected_(keypoints_per_place.size()) {
   if (!(config_.max_tau > 0.0f && config_.max_tau <= 1.0f)) {
     throw std::invalid_argument("CountingVoterConfig.max_tau must be in (0, 1]");
   }
@@ -18,12 +21,23 @@ CountingVoter::CountingVoter(std::span<const uint64_t> keypoints_per_place,
   }
 }
 
-void CountingVoter::reset() { std::fill(score_.begin(), score_.end(), 0.0); }
+void CountingVoter::reset() {
+  std::fill(score_.begin(), score_.end(), 0.0);
+  std::fill(rejected_.begin(), rejected_.end(), uint8_t{0});
+}
 
 void CountingVoter::add_votes(std::span<const PlaceVote> votes) {
   for (const PlaceVote& v : votes) {
-    if (v.place < score_.size() && v.tau <= config_.max_tau) score_[v.place] += weight_[v.place];
+    if (v.place < score_.size() && rejected_[v.place] == 0 && v.tau <= config_.max_tau) {
+      score_[v.place] += weight_[v.place];
+    }
   }
+}
+
+void CountingVoter::reject(uint32_t place) {
+  if (place >= score_.size()) return;
+  rejected_[place] = 1;
+  score_[place] = 0.0;
 }
 
 void CountingVoter::candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const {

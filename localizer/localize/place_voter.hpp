@@ -31,6 +31,9 @@ class PlaceVoter {
   virtual void reset() = 0;                                      // uniform prior, no votes
   virtual void add_votes(std::span<const PlaceVote> votes) = 0;  // one batch
   [[nodiscard]] virtual bool decided() const = 0;                // stop describing keypoints
+  // Verification failed at `place`: it is no candidate any more (probability 0, the others
+  // renormalised, later votes for it ignored) until reset().
+  virtual void reject(uint32_t place) = 0;
   // The best `max_candidates` places, best first (ties: lower index), probability > 0 only.
   virtual void candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const = 0;
 };
@@ -47,12 +50,14 @@ class CountingVoter final : public PlaceVoter {
   void reset() override;
   void add_votes(std::span<const PlaceVote> votes) override;
   [[nodiscard]] bool decided() const override { return false; }
+  void reject(uint32_t place) override;
   void candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const override;
 
  private:
   CountingVoterConfig config_;
   std::vector<double> weight_;  // 1 / sqrt(keypoints), 0 for a place without keypoints
   std::vector<double> score_;
+  std::vector<uint8_t> rejected_;
 };
 
 }  // namespace ishot::localizer

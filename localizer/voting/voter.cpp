@@ -19,7 +19,7 @@ double log_add(double a, double b) noexcept {
   return m + std::log1p(std::exp(-std::abs(a - b)));
 }
 
-// log sum exp over the span (finite input: at least one term is finite by construction).
+// log sum exp over the span (at least one term must be finite; -inf terms add nothing).
 double log_sum_exp(std::span<const double> values) noexcept {
   double m = kNegInf;
   for (const double v : values) m = std::max(m, v);
@@ -112,6 +112,7 @@ Voter::Voter(const VotingModel& model, std::span<const PlacePosition> places,
   log_post_.resize(n);
   score_.resize(n);
   votes_.resize(n);
+  rejected_.resize(n);
   reset();
 }
 
@@ -120,9 +121,10 @@ void Voter::reset() noexcept {
   std::fill(log_post_.begin(), log_post_.end(), uniform);
   std::fill(score_.begin(), score_.end(), 0.0);
   std::fill(votes_.begin(), votes_.end(), 0u);
+  std::fill(rejected_.begin(), rejected_.end(), uint8_t{0});
   max_probability_ = 1.0 / static_cast<double>(log_post_.size());
   best_place_ = 0;
-  votes_used_ = votes_rejected_ = 0;
+  votes_used_ = votes_rejected_ = places_rejected_ = 0;
 }
 
 void Voter::add_votes(std::span<const Vote> votes) noexcept {
@@ -137,17 +139,35 @@ void Voter::add_votes(std::span<const Vote> votes) noexcept {
     // Eq. 5: log P(kappa = rho_i) += alpha_v log P(rho_i | v).
     const double* row = table_.data() + (static_cast<std::size_t>(bin) * n + vote.place) * n;
     const double w = weight_[vote.place];
-    for (std::size_t i = 0; i < n; ++i) log_post_[i] += w * row[i];
-    score_[vote.place] += w * model_.bins[static_cast<std::size_t>(bin)].lambda;
+    for (std::size_t i = 0; i < n; ++i) log_post_[i] += w * row[i];  // rejected: -inf stays
+    if (rejected_[vote.place] == 0) {
+      score_[vote.place] += w * model_.bins[static_cast<std::size_t>(bin)].lambda;
+    }
     ++votes_[vote.place];
     ++votes_used_;
     changed = true;
   }
-  if (!changed) return;
-  // eta of eq. 5, once per batch.
-  const double lse = log_sum_exp(log_post_);
+  if (changed) normalize();  // eta of eq. 5, once per batch
+}
+
+void Voter::reject(std::size_t place) noexcept {
+  if (place >= log_post_.size() || rejected_[place] != 0) return;
+  rejected_[place] = 1;
+  ++places_rejected_;
+  log_post_[place] = kNegInf;
+  score_[place] = 0.0;
+  normalize();
+}
+
+void Voter::normalize() noexcept {
+  if (places_rejected_ == log_post_.size()) {  // nothing left to normalise over
+    max_probability_ = 0.0;
+    best_place_ = 0;
+    return;
+  }
+  const double lse = log_sum_exp(log_post_);  // finite: some place is not rejected
   double best = kNegInf;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < log_post_.size(); ++i) {
     log_post_[i] -= lse;
     if (log_post_[i] > best) best = log_post_[i], best_place_ = static_cast<uint32_t>(i);
   }

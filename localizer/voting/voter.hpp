@@ -61,6 +61,11 @@ class Voter {
   // Eq. 5 in log space, then one renormalisation. Votes with a place out of range or a NaN or
   // negative tau are skipped and counted in votes_rejected().
   void add_votes(std::span<const Vote> votes) noexcept;
+  // Verification failed at `place` (Sec. IV-F): its posterior becomes 0 and the others are
+  // renormalised, so another place may now pass xi; its score is cleared and later votes keep it
+  // at 0. Until reset(). Out of range: ignored.
+  void reject(std::size_t place) noexcept;
+  [[nodiscard]] std::size_t places_rejected() const noexcept { return places_rejected_; }
 
   [[nodiscard]] double max_probability() const noexcept { return max_probability_; }
   [[nodiscard]] uint32_t best_place() const noexcept { return best_place_; }  // lowest on ties
@@ -82,6 +87,7 @@ class Voter {
 
  private:
   void fill(std::vector<Candidate>& out) const;
+  void normalize() noexcept;  // log-sum-exp to 0, best place and max probability
   VotingModel model_;
   VoterConfig config_;
   std::vector<double> table_;     // [bin][voted][place]
@@ -89,9 +95,10 @@ class Voter {
   std::vector<double> log_post_;  // normalised: log-sum-exp == 0
   std::vector<double> score_;
   std::vector<uint32_t> votes_;
+  std::vector<uint8_t> rejected_;  // 1 = verification failed there
   double max_probability_ = 0.0;
   uint32_t best_place_ = 0;
-  std::size_t votes_used_ = 0, votes_rejected_ = 0;
+  std::size_t votes_used_ = 0, votes_rejected_ = 0, places_rejected_ = 0;
 };
 
 // A seeded random permutation of 0..keypoints-1 (splitmix64 + Fisher-Yates, identical on every

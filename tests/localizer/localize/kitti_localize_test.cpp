@@ -5,12 +5,14 @@
 // for bit with 1 and 2 workers, and a second localize() allocates little.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -226,6 +228,73 @@ TEST_F(KittiLocalize, SameSeedSamePoseBitForBitWithOneAndTwoWorkersAndFewAllocat
   // Allocations of a repeated call: the neighbour index of the prepared scan and per-call
   // descriptor buffers only, not per keypoint (bound measured, docs/localization.md).
   EXPECT_LT(allocations, 400u);
+}
+
+// A voter that is decided on the wrong place after the first batch (as the probabilistic voter
+// can be with few keypoints); once verification rejects that place it defers to vote counting.
+class WrongFirstVoter final : public PlaceVoter {
+ public:
+  WrongFirstVoter(std::span<const uint64_t> keypoints, uint32_t wrong)
+      : counting_(keypoints, {}), wrong_(wrong) {}
+  void reset() override {
+    counting_.reset();
+    batches_ = 0;
+    rejected_.clear();
+  }
+  void add_votes(std::span<const PlaceVote> votes) override {
+    counting_.add_votes(votes);
+    ++batches_;
+  }
+  bool decided() const override { return batches_ > 0 && !wrong_rejected(); }
+  void reject(uint32_t place) override {
+    rejected_.push_back(place);
+    counting_.reject(place);
+  }
+  void candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const override {
+    if (decided()) {
+      out.assign(1, PlaceScore{wrong_, 0.9});
+      return;
+    }
+    counting_.candidates(max_candidates, out);
+  }
+  bool wrong_rejected() const {
+    return std::find(rejected_.begin(), rejected_.end(), wrong_) != rejected_.end();
+  }
+  std::vector<uint32_t> rejected_;
+
+ private:
+  CountingVoter counting_;
+  uint32_t wrong_;
+  int batches_ = 0;
+};
+
+// After a decision whose place fails verification, voting resumes on the remaining keypoints
+// and the right place is found: query 95 is first sent to place index 2 (frame 198, 400 m away).
+TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  WrongFirstVoter voter(keypoints_per_place(db_->view()), 2);
+  Localizer localizer(db_->view(), f.features, f.intensity, LocalizerConfig{}, voter,
+                      pool_->size());
+  const LocalizeResult r = localizer.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_TRUE(r.decided);
+  ASSERT_EQ(voter.rejected_, std::vector<uint32_t>{2u});
+  EXPECT_TRUE(r.success) << to_string(r.status);
+  EXPECT_EQ(r.place_id, 94u);
+  EXPECT_EQ(r.candidates_tried, 2);
+  EXPECT_GT(r.batches, 1);  // voted on after the rejection
+  EXPECT_EQ(r.described, r.keypoints);  // the counting voter never decides: every keypoint
+  EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
+
+  // Only one verification allowed: the wrong place is the last word.
+  LocalizerConfig one;
+  one.max_candidates = 1;
+  Localizer single(db_->view(), f.features, f.intensity, one, voter, pool_->size());
+  const LocalizeResult s = single.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_FALSE(s.success);
+  EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
+  EXPECT_EQ(s.candidates_tried, 1);
+  EXPECT_EQ(s.place_id, 198u);
+  EXPECT_EQ(s.batches, 1);
 }
 
 }  // namespace

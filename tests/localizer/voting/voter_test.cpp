@@ -114,6 +114,61 @@ TEST(Voter, ThreePlaceToyMatchesTheHandComputation) {
   }
 }
 
+// The toy above with a failed verification: two votes for place 0 (P = r^2 / (r^2 + 2)), then
+// reject(0): P(0) = 0 and places 1, 2 share the rest equally (0.5 each, the prior ratio between
+// them is untouched). Votes for place 0 now change nothing; votes for place 1 give r / (r + 1) and
+// r^2 / (r^2 + 1) = 0.95384, which decides for place 1 at xi = 0.9.
+TEST(Voter, RejectedPlaceDropsOutAndTheRestIsRenormalised) {
+  const auto places = line_of_places(3, 100.0);
+  VoterConfig config;
+  config.xi = 0.9;
+  Voter voter(uniform_model(0.1, 10.0, 400.0), places, std::vector<uint32_t>(3, 50), config);
+  const double r = 1.0 + 0.1 * std::sqrt(2.0 / std::numbers::pi) / 10.0 * 400.0 / 0.9;
+  const std::vector<Vote> two_for_0 = {{0, 0.8f}, {0, 0.8f}};
+  voter.add_votes(two_for_0);
+  ASSERT_TRUE(voter.decided());
+  EXPECT_NEAR(voter.probability(1), 1.0 / (r * r + 2.0), 1e-12);
+  voter.reject(0);
+  voter.reject(0);  // twice = once
+  voter.reject(7);  // out of range: ignored
+  EXPECT_EQ(voter.places_rejected(), 1u);
+  EXPECT_EQ(voter.probability(0), 0.0);
+  EXPECT_NEAR(voter.probability(1), 0.5, 1e-12);
+  EXPECT_NEAR(voter.probability(2), 0.5, 1e-12);
+  EXPECT_FALSE(voter.decided());
+  EXPECT_EQ(voter.best_place(), 1u);
+  voter.add_votes(two_for_0);
+  EXPECT_EQ(voter.probability(0), 0.0);
+  EXPECT_NEAR(voter.probability(1), 0.5, 1e-12);
+  std::vector<Candidate> out;
+  voter.candidates_by_score(3, out);
+  EXPECT_EQ(out.back().place, 0u);
+  EXPECT_EQ(out.back().score, 0.0);  // cleared, and later votes do not count
+  const Vote for_1{1, 0.8f};
+  voter.add_votes({&for_1, 1});
+  EXPECT_NEAR(voter.probability(1), r / (r + 1.0), 1e-12);
+  EXPECT_FALSE(voter.decided());
+  voter.add_votes({&for_1, 1});
+  EXPECT_NEAR(voter.probability(1), r * r / (r * r + 1.0), 1e-12);
+  EXPECT_NEAR(voter.probability(1), 0.95384, 1e-5);
+  EXPECT_TRUE(voter.decided());
+  EXPECT_EQ(voter.best_place(), 1u);
+  voter.candidates(1, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].place, 1u);
+
+  // Every place rejected: no probability left, votes are harmless, reset() restores the prior.
+  voter.reject(1);
+  voter.reject(2);
+  EXPECT_EQ(voter.max_probability(), 0.0);
+  EXPECT_FALSE(voter.decided());
+  voter.add_votes(two_for_0);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(voter.probability(i), 0.0);
+  voter.reset();
+  EXPECT_EQ(voter.places_rejected(), 0u);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(voter.probability(i), 1.0 / 3.0, 1e-15);
+}
+
 TEST(Voter, PosteriorEqualsPlainEq5) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> pos(0.0, 100.0), tau(0.3, 1.0);
