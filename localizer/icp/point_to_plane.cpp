@@ -52,6 +52,7 @@ void require(bool ok, const std::string& what) {
 
 void validate(const IcpConfig& c) {
   require(c.max_iterations >= 1, "max_iterations must be >= 1");
+  require(c.max_iteration_points >= 0, "max_iteration_points must be >= 0 (0 = every point)");
   require(std::isfinite(c.max_correspondence_m) && c.max_correspondence_m > 0.0f,
           "max_correspondence_m must be > 0");
   require(std::isfinite(c.initial_correspondence_m) &&
@@ -155,7 +156,16 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
 
   // Correspondences and sums at pose T with gate `gate_m`; kernel scale `kernel_m`.
   Partial total;
-  const auto evaluate = [&](const Eigen::Isometry3d& T, float gate_m, double kernel_m) {
+  // Iterations match every stride-th source point (at most max_iteration_points of them): the
+  // step needs a few thousand well-spread planes, not all of them. The final evaluation and the
+  // acceptance use every point.
+  const std::size_t stride =
+      config_.max_iteration_points > 0
+          ? std::max<std::size_t>(1, (n + static_cast<std::size_t>(config_.max_iteration_points) -
+                                      1) / static_cast<std::size_t>(config_.max_iteration_points))
+          : 1;
+  const auto evaluate = [&](const Eigen::Isometry3d& T, float gate_m, double kernel_m,
+                            std::size_t step) {
     const Eigen::Matrix3d R = T.linear();
     const Eigen::Vector3d t = T.translation();
     const Eigen::Vector3d c = T * centroid;
@@ -168,7 +178,8 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
         Partial& part = partials_[chunk];
         part.clear();
         const std::size_t last = std::min(n, (chunk + 1) * kChunkPoints);
-        for (std::size_t i = chunk * kChunkPoints; i < last; ++i) {
+        const std::size_t first = (chunk * kChunkPoints + step - 1) / step * step;
+        for (std::size_t i = first; i < last; i += step) {
           const Eigen::Vector3d p = R * Eigen::Vector3d(source.x[i], source.y[i], source.z[i]) + t;
           if (!p.allFinite()) continue;
           ++part.finite;
@@ -209,7 +220,7 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
     // The kernel shrinks with the gate: wide while the pose is far off, tight at the end.
     const double kernel_m = static_cast<double>(config_.robust_kernel_m) *
                             static_cast<double>(gate_m / config_.max_correspondence_m);
-    evaluate(T, gate_m, kernel_m);
+    evaluate(T, gate_m, kernel_m, stride);
     if (total.inliers < min_inliers) {
       status = IcpStatus::kTooFewCorrespondences;
       break;
@@ -237,7 +248,7 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
   }
 
   // Report at the returned pose with the fine gate, so residual and inliers describe it exactly.
-  evaluate(T, config_.max_correspondence_m, static_cast<double>(config_.robust_kernel_m));
+  evaluate(T, config_.max_correspondence_m, static_cast<double>(config_.robust_kernel_m), 1);
   if (total.inliers < min_inliers) status = IcpStatus::kTooFewCorrespondences;
   result.T_target_source = T;
   result.status = status;

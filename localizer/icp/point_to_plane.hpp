@@ -29,6 +29,9 @@ namespace ishot::localizer {
 
 struct IcpConfig {
   int max_iterations = 30;
+  // Gauss-Newton steps match every k-th source point, at most this many (0 = all); the reported
+  // residual, inliers, fitness and the acceptance always use every source point.
+  int max_iteration_points = 6000;
   float initial_correspondence_m = 2.0f;    // gate at iteration 0 ...
   float max_correspondence_m = 1.0f;        // ... shrinking by gate_decay per iteration to this
   float gate_decay = 0.7f;                  // in (0, 1]

@@ -156,6 +156,34 @@ TEST(PointToPlaneIcp, ConvergesFromOneAndAHalfMetresTenDegrees) {
   EXPECT_TRUE(r.accepted);
 }
 
+// Iterating on every 12th source point (1,000 of ~11,800) lands where iterating on all does,
+// and the reported inliers / residual still cover every source point.
+TEST(PointToPlaneIcp, SubsampledIterationsReachTheSamePoseAndReportOnAllPoints) {
+  Pools pools;
+  RoomCase room;
+  ASSERT_GT(room.source.size(), 10000u);
+  IcpConfig all_points, sparse;
+  all_points.max_iteration_points = 0;
+  sparse.max_iteration_points = 1000;
+  PointToPlaneIcp full(all_points), fast(sparse);
+  const Eigen::Isometry3d start = room.perturbed(1.0, 8.0 * kDeg);
+  const IcpResult a = full.align(room.source, room.target.cloud, room.target.normals, room.search,
+                                 start, pools.two);
+  const IcpResult b = fast.align(room.source, room.target.cloud, room.target.normals, room.search,
+                                 start, pools.two);
+  print("all points", a, room.T_true);
+  print("1000 points", b, room.T_true);
+  ASSERT_TRUE(a.accepted);
+  ASSERT_TRUE(b.accepted);
+  EXPECT_LT(translation_error_m(a.T_target_source, b.T_target_source), 0.005);
+  EXPECT_LT(rotation_error_rad(a.T_target_source, b.T_target_source), 0.02 * kDeg);
+  EXPECT_GT(b.correspondences, room.source.size() * 9 / 10);  // the final evaluation: all points
+  EXPECT_NEAR(b.residual_m2, a.residual_m2, 1e-4);
+  IcpConfig bad;
+  bad.max_iteration_points = -1;
+  EXPECT_THROW(PointToPlaneIcp{bad}, std::invalid_argument);
+}
+
 TEST(PointToPlaneIcp, ReportedResidualMatchesBruteForceAtTheReturnedPose) {
   Pools pools;
   RoomCase room;
