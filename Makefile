@@ -1,5 +1,6 @@
 # Quick start on a fresh Debian 12 machine:
-#   make demo   installs what is missing, builds, decodes a real VLP-16 capture and prints it
+#   make demo   installs what is missing, builds, decodes a real VLP-16 capture, then simulates
+#               the small scenario and localizes its test scans end to end
 #   make test   same set-up, then the whole test suite
 BUILD ?= build
 JOBS ?= $(shell nproc)
@@ -22,10 +23,33 @@ build: deps
 	cmake -S . -B $(BUILD) -G Ninja $(CMAKE_FLAGS)
 	cmake --build $(BUILD) -j $(JOBS)
 
+# The end-to-end demo on the simulator's `small` scenario (docs/localization.md): simulate the
+# site and its recordings, learn the intensity calibration from the calibration drive and score
+# it against the truth, build the place database from the mapping drive, fit the voting model on
+# the training scans, and localize the three test sets (table on stdout; results.json, scans.csv
+# and profile.png in $(DEMO)/results). About 3 minutes on 2 cores. Before it, one real VLP-16
+# capture is decoded (the driver on data nobody here made).
+DEMO ?= $(BUILD)/demo
+SEED ?= 1
+ISHOT = $(BUILD)/tools/ishot
+
 demo: build
-	$(BUILD)/tools/ishot info $(DATA)/real/veloview-vlp16/vlp-16-test-90deg-1-50-frames.pcap
-	$(BUILD)/tools/ishot decode $(DATA)/real/veloview-vlp16/vlp-16-test-90deg-1-50-frames.pcap \
-	  --calibration $(DATA)/real/veloview-vlp16/VLP-16.xml --out $(BUILD)/demo-frames --format pcd
+	$(ISHOT) info $(DATA)/real/veloview-vlp16/vlp-16-test-90deg-1-50-frames.pcap
+	$(ISHOT) decode $(DATA)/real/veloview-vlp16/vlp-16-test-90deg-1-50-frames.pcap \
+	  --calibration $(DATA)/real/veloview-vlp16/VLP-16.xml --out $(DEMO)/real-frames --format pcd
+	rm -rf $(DEMO)/small $(DEMO)/results
+	$(ISHOT) simulate --scenario small --seed $(SEED) --out $(DEMO)/small
+	$(ISHOT) calibrate-intensity $(DEMO)/small/calibration/drive.pcap --quiet \
+	  --mount $(DEMO)/small/calibration/mount.yaml \
+	  --trajectory $(DEMO)/small/calibration/trajectory.tum --out $(DEMO)/intensity.yaml
+	$(ISHOT) eval-calibration $(DEMO)/intensity.yaml $(DEMO)/small/truth/intensity.yaml
+	$(ISHOT) build-map --recording $(DEMO)/small/map --intensity $(DEMO)/intensity.yaml \
+	  --out $(DEMO)/map.ishotdb
+	$(ISHOT) fit-model --db $(DEMO)/map.ishotdb --intensity $(DEMO)/intensity.yaml \
+	  --scans $(DEMO)/small/train --out $(DEMO)/model.yaml
+	$(ISHOT) eval-localization --db $(DEMO)/map.ishotdb --model $(DEMO)/model.yaml \
+	  --intensity $(DEMO)/intensity.yaml --out $(DEMO)/results \
+	  --scans $(DEMO)/small/test/gator $(DEMO)/small/test/pole $(DEMO)/small/test/occlusion
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
