@@ -14,7 +14,9 @@
 //
 // Timing: each repeat runs every batch of every method in turn (so all methods see the same
 // machine load); a method's time is its best batch over all repeats (the machine is shared and
-// noisy) and the median next to it. The plain loop runs one repeat (it is ~100x slower).
+// noisy) and the median next to it. The plain loop runs one repeat (it is ~100x slower). The row
+// "queries split per worker" is our matcher forced onto its many-query path (one query tile per
+// worker, each streaming the whole database), to show what splitting the database gains.
 // Checks: ours must equal the plain loop (best and second rows) on every query of the bench;
 // recall@2 and the share of queries whose tau equals ours (within 1e-6) for the others.
 //
@@ -353,6 +355,12 @@ int run(const Options& o) {
     db.add_place(block, 0);
   }
   localizer::Matcher matcher(localizer::MatcherConfig{}, o.threads);
+  // The same matcher made to cut the batch into one query tile per worker, each streaming the
+  // whole database (what match() did for small batches before it split the database instead).
+  const auto per_worker_tile =
+      static_cast<int>((o.queries_per_batch + static_cast<std::size_t>(o.threads) - 1) / o.threads);
+  localizer::Matcher query_split(localizer::MatcherConfig{.query_tile = per_worker_tile},
+                                 o.threads);
   const double db_build_s = ms_since(t0) / 1e3;
   const Memory m1 = memory();
   std::printf("database + matcher: %.1f s to make, RSS %.0f MB (+%.0f), peak %.0f MB\n", db_build_s,
@@ -386,6 +394,9 @@ int run(const Options& o) {
            db_build_s,
            m1.rss_mb - m0.rss_mb,
            ""};
+  Row ours_split{"ours, queries split per worker", o.queries_per_batch, {}, -1, -1, -1, -1,
+                 "query_tile = batch / threads"};
+  std::vector<std::vector<Match2>> split_got(batches.size());
   Row ours_large{"ours: Matcher::match (exact)", o.large_batch, {}, 1, 1, -1, -1, ""};
   std::vector<std::vector<Match2>> exact(batches.size());
   std::vector<Match2> got;
@@ -494,6 +505,11 @@ int run(const Options& o) {
       matcher.match(db, batches[b], pool, exact[b]);
       ours.ms.push_back(ms_since(t0));
       fallbacks += matcher.last_exact_fallbacks();
+      if (o.threads > 1) {
+        t0 = Clock::now();
+        query_split.match(db, batches[b], pool, split_got[b]);
+        ours_split.ms.push_back(ms_since(t0));
+      }
 #ifdef ISHOT_HAVE_FAISS
       if (!o.skipped("faiss")) {
         t0 = Clock::now();
@@ -587,6 +603,10 @@ int run(const Options& o) {
   table.push_back(floor_row);
   if (!o.skipped("plain")) table.push_back(plain);
   table.push_back(ours);
+  if (!ours_split.ms.empty()) {
+    compare(exact_small, concat(split_got, 0, nb), ours_split);
+    table.push_back(ours_split);
+  }
   table.push_back(faiss_row);
   table.push_back(hnsw_row);
   if (large) {
