@@ -7,10 +7,13 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <span>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "config/mount_yaml.hpp"
 #include "platform/worker_pool.hpp"
@@ -34,6 +37,50 @@ struct Options {
   uint64_t seed = 1;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
+  bool verify_nearest = false;
+};
+
+// --verify-nearest (a diagnostic, not a pipeline): instead of the voter's, the candidates are the
+// places nearest the scan's ground truth, nearest first. A scan that fails this way fails in
+// verification (place content, SHOT, grouping, ICP); one that succeeds here but not with the
+// voter fails in the voting. Decided once a batch is voted, so verification starts at once.
+class NearestPlacesVoter final : public localizer::PlaceVoter {
+ public:
+  explicit NearestPlacesVoter(const localizer::PlaceDbView& db) : rejected_(db.place_count()) {
+    for (std::size_t p = 0; p < db.place_count(); ++p) {
+      centres_.push_back(db.T_world_base(p).translation());
+    }
+  }
+  void set_truth(const Eigen::Vector3d& position_m) { truth_ = position_m; }
+  void reset() override {
+    std::fill(rejected_.begin(), rejected_.end(), uint8_t{0});
+    voted_ = false;
+  }
+  void add_votes(std::span<const localizer::PlaceVote> /*votes*/) override { voted_ = true; }
+  [[nodiscard]] bool decided() const override { return voted_; }
+  void reject(uint32_t place) override {
+    if (place < rejected_.size()) rejected_[place] = 1;
+  }
+  void candidates(std::size_t max_candidates,
+                  std::vector<localizer::PlaceScore>& out) const override {
+    out.clear();
+    for (uint32_t p = 0; p < centres_.size(); ++p) {
+      if (rejected_[p] == 0) out.push_back({p, 1.0});
+    }
+    const auto nearer = [this](const localizer::PlaceScore& a, const localizer::PlaceScore& b) {
+      return (centres_[a.place] - truth_).squaredNorm() < (centres_[b.place] - truth_).squaredNorm();
+    };
+    const std::size_t keep = std::min(max_candidates, out.size());
+    std::partial_sort(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(keep), out.end(),
+                      nearer);
+    out.resize(keep);
+  }
+
+ private:
+  std::vector<Eigen::Vector3d> centres_;
+  std::vector<uint8_t> rejected_;
+  Eigen::Vector3d truth_ = Eigen::Vector3d::Zero();
+  bool voted_ = false;
 };
 
 struct ScanResult {
@@ -142,6 +189,15 @@ void run(const Options& o) {
   config.seed = o.seed;
   LocalizeSetup setup(o.db, o.model, config, pool.size());
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+  std::unique_ptr<NearestPlacesVoter> nearest;
+  if (o.verify_nearest) {
+    nearest = std::make_unique<NearestPlacesVoter>(setup.db.view());
+    setup.localizer.reset();  // one voting database in memory at a time
+    setup.localizer = std::make_unique<localizer::Localizer>(
+        setup.db.view(), setup.features.features, setup.features.intensity, config, *nearest,
+        pool.size());
+  }
+  const std::string pipeline = o.verify_nearest ? "verify-nearest" : "ishot-voting";
   const fs::path out_dir(o.out);
   fs::create_directories(out_dir);
 
@@ -154,6 +210,7 @@ void run(const Options& o) {
       ScanResult s;
       s.set = set.name;
       s.scan = g.scan;
+      if (nearest) nearest->set_truth(g.T_world_base.translation());
       s.r = setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
       s.translation_error_m = (s.r.T_map_base.translation() - g.T_world_base.translation()).norm();
       s.rotation_error_deg =
@@ -186,7 +243,7 @@ void run(const Options& o) {
     if (!csv) throw std::runtime_error((out_dir / "scans.csv").string() + ": cannot write");
   }
   write_profile_png(out_dir / "profile.png", sets, results);
-  std::string j = "{\"pipelines\": {\"ishot-voting\": {";
+  std::string j = "{\"pipelines\": {" + json_string(pipeline) + ": {";
   std::vector<const ScanResult*> all;
   for (std::size_t s = 0; s < sets.size(); ++s) {
     std::vector<const ScanResult*> mine;
@@ -265,6 +322,10 @@ void add_eval_localization_command(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "Keypoint order seed")->capture_default_str();
   cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();
   cmd->add_option("--out", o->out, "Results folder (created)")->required();
+  cmd->add_flag("--verify-nearest", o->verify_nearest,
+                "Diagnostic: verify the places nearest each scan's ground truth instead of the "
+                "voter's candidates (separates voting from verification failures); JSON key "
+                "\"verify-nearest\"");
   cmd->add_flag("--json", o->json,
                 "Print {\"pipelines\": {\"ishot-voting\": {SET: {success_rate, mean_s, median_s, "
                 "median_translation_error_m, median_rotation_error_deg, scans}, ..., overall}}}");

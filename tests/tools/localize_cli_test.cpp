@@ -178,6 +178,17 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
   // The Fig. 8 profile: 900 px wide (BarChartConfig's default), 150 + 48 px per bar, four bars
   // (gator, pole, occlusion, overall).
   EXPECT_EQ(png_size(*dir_ / "results/profile.png"), (std::array<long, 2>{900, 150 + 48 * 4}));
+
+  // The diagnostic: the places nearest the ground truth verified instead of the voter's. The
+  // pole scan verifies against its own place, so it succeeds at least as often as with voting.
+  const CommandResult nearest =
+      run_ishot("eval-localization " + common() + " --verify-nearest --scans " +
+                (t / "pole").string() + " --json --out " + (*dir_ / "nearest").string());
+  ASSERT_EQ(nearest.exit_code, 0) << nearest.out;
+  const std::size_t n_at = nearest.out.find("{\"pipelines\": {\"verify-nearest\": {\"pole\": {");
+  ASSERT_NE(n_at, std::string::npos) << nearest.out;
+  const double pole = json_number(json.substr(json.find("\"pole\"")), "success_rate");
+  EXPECT_GE(json_number(nearest.out.substr(n_at), "success_rate"), pole) << nearest.out;
 }
 
 TEST(LocalizeCliInput, BadInputExitsWithCodeTwoAndSaysWhy) {
