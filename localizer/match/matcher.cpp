@@ -239,9 +239,10 @@ void Matcher::match(const DescriptorDatabase& db, const DescriptorBlock& queries
   const auto workers = static_cast<std::size_t>(pool.size());
   if (nq <= static_cast<std::size_t>(config_.query_tile) && workers > 1) {
     // Few queries (a scan's batch): all of them form one tile and the workers split the
-    // database, so that it streams from memory once per call instead of once per worker; the
-    // search is then bound by memory bandwidth (832 MB at the paper's scale, Sec. IV-B).
-    // Each worker keeps its own lists; they are merged per query afterwards.
+    // database, so that it streams from memory once per call instead of once per worker (832 MB
+    // at the paper's scale, Sec. IV-B; measured in docs/matcher-bench.md). Each worker keeps its
+    // own lists; they are merged per query afterwards, so the result does not depend on which
+    // worker took which tile.
     for (std::size_t w = 0; w < workers; ++w) {
       std::fill_n(scratch_[w].cand_count.begin(), nq, 0);
     }
