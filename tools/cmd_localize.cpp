@@ -25,6 +25,7 @@ namespace fs = std::filesystem;
 struct Options {
   std::string db, model, intensity, mount, scan, cloud, cloud_format = "kitti";
   uint64_t seed = 1;
+  int max_candidates = localizer::LocalizerConfig{}.max_candidates;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
 };
@@ -42,6 +43,7 @@ void run(const Options& o) {
   if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
   localizer::LocalizerConfig config;
   config.seed = o.seed;
+  config.max_candidates = o.max_candidates;
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-loc", -1});
   LocalizeSetup setup(o.db, o.model, config, pool.size());
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
@@ -124,6 +126,10 @@ void add_localize_command(CLI::App& app) {
   cmd->add_option("SCAN", o->scan, "Recording of one static scan (.pcap)");
   cmd->add_option("--cloud", o->cloud, "A cloud file instead (sensor frame)");
   cmd->add_option("--cloud-format", o->cloud_format, "kitti, pcd or ply")->capture_default_str();
+  cmd->add_option("--max-candidates", o->max_candidates,
+                  "Verifications per scan, at most (places that fail are ruled out)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Keypoint order seed (same seed, same pose)")
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();

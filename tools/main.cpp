@@ -27,8 +27,12 @@ int main(int argc, char** argv) {
   ishot::tools::add_eval_localization_command(app);
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {  // a command's own failure: its code (2 = bad input)
+    return e.get_exit_code();
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help prints and exits 0; a bad flag or value prints CLI11's message and is bad input (2),
+    // as every command's --help promises, not CLI11's internal codes (105, 106, ...).
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const std::exception& e) {
     std::cerr << "ishot: error: " << e.what() << "\n";
     return 1;

@@ -201,6 +201,11 @@ TEST(LocalizeCliInput, BadInputExitsWithCodeTwoAndSaysWhy) {
   r = run_ishot("localize --db " + (dir / "bad.ishotdb").string() + " x.pcap");
   EXPECT_EQ(r.exit_code, 2) << r.out;
   EXPECT_NE(r.out.find("bad.ishotdb"), std::string::npos) << r.out;
+  r = run_ishot("localize --max-candidates 0 --db " + (dir / "bad.ishotdb").string() + " x.pcap");
+  EXPECT_EQ(r.exit_code, 2) << r.out;  // a value out of range is bad input, not CLI11's 105
+  EXPECT_NE(r.out.find("--max-candidates"), std::string::npos) << r.out;
+  r = run_ishot("localize --no-such-flag");
+  EXPECT_EQ(r.exit_code, 2) << r.out;
   r = run_ishot("build-map --out " + (dir / "m.ishotdb").string());
   EXPECT_EQ(r.exit_code, 2) << r.out;
   EXPECT_NE(r.out.find("--recording"), std::string::npos) << r.out;
