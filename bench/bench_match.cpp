@@ -16,8 +16,11 @@
 // machine load); a method's time is its best batch over all repeats (the machine is shared and
 // noisy) and the median next to it. The plain loop runs one repeat (it is ~100x slower). The row
 // "queries split per worker" is our matcher forced onto its many-query path (one query tile per
-// worker, each streaming the whole database), to show what splitting the database gains.
-// Checks: ours must equal the plain loop (best and second rows) on every query of the bench;
+// worker, each streaming the whole database), to show what splitting the database gains. The
+// row "Eigen product" is our matcher with allow_simd = false: Eigen's matrix product instead of
+// the small-batch AVX2+FMA kernel (what match() used for every batch before that kernel).
+// Checks: ours must equal the plain loop (best and second rows) on every query of the bench, and
+// the Eigen-product row bit for bit (rows and distances);
 // recall@2 and the share of queries whose tau equals ours (within 1e-6) for the others.
 //
 // Usage: bench_match [--rows N] [--queries-per-batch N] [--batches N] [--threads N]
@@ -361,6 +364,8 @@ int run(const Options& o) {
       static_cast<int>((o.queries_per_batch + static_cast<std::size_t>(o.threads) - 1) / o.threads);
   localizer::Matcher query_split(localizer::MatcherConfig{.query_tile = per_worker_tile},
                                  o.threads);
+  // The same matcher without the small-batch kernel: Eigen's product for every tile.
+  localizer::Matcher eigen_only(localizer::MatcherConfig{.allow_simd = false}, o.threads);
   const double db_build_s = ms_since(t0) / 1e3;
   const Memory m1 = memory();
   std::printf("database + matcher: %.1f s to make, RSS %.0f MB (+%.0f), peak %.0f MB\n", db_build_s,
@@ -397,6 +402,9 @@ int run(const Options& o) {
   Row ours_split{"ours, queries split per worker", o.queries_per_batch, {}, -1, -1, -1, -1,
                  "query_tile = batch / threads"};
   std::vector<std::vector<Match2>> split_got(batches.size());
+  Row ours_eigen{"ours, Eigen product", o.queries_per_batch, {}, -1, -1, -1, -1,
+                 "allow_simd = false"};
+  std::vector<std::vector<Match2>> eigen_got(batches.size());
   Row ours_large{"ours: Matcher::match (exact)", o.large_batch, {}, 1, 1, -1, -1, ""};
   std::vector<std::vector<Match2>> exact(batches.size());
   std::vector<Match2> got;
@@ -505,6 +513,9 @@ int run(const Options& o) {
       matcher.match(db, batches[b], pool, exact[b]);
       ours.ms.push_back(ms_since(t0));
       fallbacks += matcher.last_exact_fallbacks();
+      t0 = Clock::now();
+      eigen_only.match(db, batches[b], pool, eigen_got[b]);
+      ours_eigen.ms.push_back(ms_since(t0));
       if (o.threads > 1) {
         t0 = Clock::now();
         query_split.match(db, batches[b], pool, split_got[b]);
@@ -603,6 +614,8 @@ int run(const Options& o) {
   table.push_back(floor_row);
   if (!o.skipped("plain")) table.push_back(plain);
   table.push_back(ours);
+  compare(exact_small, concat(eigen_got, 0, nb), ours_eigen);
+  table.push_back(ours_eigen);
   if (!ours_split.ms.empty()) {
     compare(exact_small, concat(split_got, 0, nb), ours_split);
     table.push_back(ours_split);
@@ -616,6 +629,18 @@ int run(const Options& o) {
 #endif
   }
   print_table(table, floor_ms);
+  // The kernel and Eigen's product must give the same Match2 (exact recompute), bit for bit.
+  std::size_t eigen_differ = 0;
+  for (std::size_t b = 0; b < nb; ++b) {
+    for (std::size_t i = 0; i < exact[b].size(); ++i) {
+      const Match2& x = exact[b][i];
+      const Match2& e = eigen_got[b][i];
+      if (x.best != e.best || x.second != e.second || x.best_dist != e.best_dist ||
+          x.second_dist != e.second_dist)
+        ++eigen_differ;
+    }
+  }
+  std::printf("\nours vs Eigen product: %zu queries differ (rows or distances)", eigen_differ);
   std::printf("\nours vs plain brute force: %zu mismatches (best or second row) in %zu queries%s\n",
               mismatches, checked, o.skipped("plain") ? " (plain skipped)" : "");
   std::printf(
@@ -629,7 +654,7 @@ int run(const Options& o) {
   const Memory m_end = memory();
   std::printf("RSS at the end %.0f MB, peak %.0f MB (checksum %.3g)\n", m_end.rss_mb, m_end.hwm_mb,
               checksum);
-  return mismatches == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+  return mismatches == 0 && eigen_differ == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
 }
 
 }  // namespace

@@ -1,9 +1,14 @@
 #pragma once
 // Exact two-nearest-neighbour search (Euclidean) of query descriptor rows against a database of
 // descriptor rows: the votes {place, tau} of the paper's Sec. III-C, tau = NNDR of eq. 4.
-// Distances come from blocked matrix products (||q||^2 + ||d||^2 - 2 q.d over query x database
-// tiles), then the candidates are recomputed exactly, so the result equals a plain double loop:
-// distance = sqrt of the sequential double sum of squared differences; ties go to the lower row.
+// Approximate distances ||q||^2 + ||d||^2 - 2 q.d over query x database tiles rank candidates,
+// which are then recomputed exactly, so the result equals a plain double loop: distance = sqrt
+// of the sequential double sum of squared differences; ties go to the lower row.
+// The products q.d: tiles of <= 32 queries (a scan's batch) use a small-batch kernel that reads
+// the database rows in place with FMA; it is compiled for AVX2+FMA only (function attributes)
+// and chosen at run time when the CPU has both, so the binary stays baseline x86-64 and runs
+// anywhere. Otherwise (older CPU, larger tiles, allow_simd = false) Eigen's matrix product.
+// The results are identical either way.
 // Thread-safety: a DescriptorDatabase is read-only during match(); one Matcher serves one caller.
 #include <cstddef>
 #include <cstdint>
@@ -64,9 +69,10 @@ class DescriptorDatabase {
 };
 
 struct MatcherConfig {
-  int query_tile = 256;  // queries per matrix product (fewer when the pool would idle)
-  int db_tile = 4096;    // database rows per matrix product
-  int candidates = 8;    // approximate winners kept per query for the exact recompute (>= 2)
+  int query_tile = 256;    // queries per matrix product (fewer when the pool would idle)
+  int db_tile = 4096;      // database rows per matrix product
+  int candidates = 8;      // approximate winners kept per query for the exact recompute (>= 2)
+  bool allow_simd = true;  // small-batch kernel (AVX2+FMA) when the CPU has it; false: Eigen only
 };
 
 class Matcher {
@@ -79,10 +85,12 @@ class Matcher {
   Matcher& operator=(Matcher&&) noexcept;
 
   // out[i] = the two nearest database rows of query row i; a query whose status is not kOk gets
-  // Match2{} (invalid). Parallel over query tiles; the result does not depend on pool.size().
+  // Match2{} (invalid). A batch of <= query_tile queries is one tile and the workers split the
+  // database (each streams its own ranges once); larger batches go as query tiles to the
+  // workers. The result does not depend on pool.size() nor on the kernel used.
   // Allocates only while `out` grows (Eigen's product may allocate its packing buffers once per
-  // tile, never per query). Throws std::invalid_argument when dims differ or pool.size() exceeds
-  // the workers given at construction.
+  // tile, never per query; the small-batch kernel never allocates). Throws std::invalid_argument
+  // when dims differ or pool.size() exceeds the workers given at construction.
   void match(const DescriptorDatabase& db, const DescriptorBlock& queries,
              platform::WorkerPool& pool, std::vector<Match2>& out);
 
@@ -94,6 +102,7 @@ class Matcher {
   struct Scratch;
   MatcherConfig config_;
   std::vector<Scratch> scratch_;  // one per worker
+  bool use_kernel_;  // allow_simd and the CPU has AVX2+FMA (checked once, at construction)
   std::size_t fallbacks_ = 0;
 };
 

@@ -211,6 +211,114 @@ TEST(Matcher, SetupErrorsThrow) {
   EXPECT_THROW(matcher.match(db, random_block(2, 8, 1), pools.three, got), std::invalid_argument);
 }
 
+// Bit for bit: rows and distances.
+void expect_identical(const std::vector<Match2>& got, const std::vector<Match2>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(got[i].best, want[i].best);
+    EXPECT_EQ(got[i].second, want[i].second);
+    EXPECT_EQ(got[i].best_dist, want[i].best_dist);
+    EXPECT_EQ(got[i].second_dist, want[i].second_dist);
+  }
+}
+
+bool cpu_has_avx2_fma() {
+#if defined(__x86_64__) || defined(__i386__)
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+
+// A scan's batch (<= query_tile queries, so the workers split the database) through the
+// small-batch kernel and through Eigen's product, on 1, 2 and 3 workers: always the plain double
+// loop's answer, identical bit for bit. Dims that are not a multiple of 8 (the kernel's masked
+// tail), database sizes that are not a multiple of its 4-row block or of db_tile, query counts
+// that are not a multiple of its 3-query block.
+TEST(Matcher, SmallBatchKernelAndEigenEqualTheDoubleLoopOnAnyWorkerCount) {
+  RecordProperty("avx2_fma", cpu_has_avx2_fma() ? "yes" : "no (kernel not exercised)");
+  Pools pools;
+  platform::WorkerPool* pool_list[] = {&pools.one, &pools.two, &pools.three};
+  for (const int dims : {33, 352, 1344, 1980}) {
+    for (const std::size_t nq : {std::size_t{1}, std::size_t{17}, std::size_t{32}}) {
+      SCOPED_TRACE(testing::Message() << "dims " << dims << ", queries " << nq);
+      const auto seed = static_cast<uint32_t>(dims * 100 + nq);
+      DescriptorBlock place_a = random_block(601, dims, seed);
+      const DescriptorBlock place_b = random_block(402, dims, seed + 1);
+      // Row 600 duplicates row 5: a query equal to both has two neighbours at distance 0 and
+      // the lower row must come first.
+      std::copy(place_a.row(5).begin(), place_a.row(5).end(), place_a.row(600).begin());
+      DescriptorDatabase db(dims);
+      db.add_place(place_a, 0);
+      db.add_place(place_b, 1);
+      ASSERT_EQ(db.size(), 1003u);
+      DescriptorBlock queries = random_block(nq, dims, seed + 2);
+      std::copy(place_a.row(5).begin(), place_a.row(5).end(), queries.row(0).begin());
+      if (nq > 2) queries.status(2) = FeatureStatus::kTooFewNeighbors;
+      const auto want = reference(db, queries);
+      EXPECT_EQ(want[0].best, 5u);
+      EXPECT_EQ(want[0].second, 600u);
+
+      std::vector<Match2> first;
+      for (const bool simd : {true, false}) {
+        Matcher matcher({.query_tile = 32, .db_tile = 101, .candidates = 4, .allow_simd = simd}, 3);
+        for (platform::WorkerPool* pool : pool_list) {
+          SCOPED_TRACE(testing::Message() << "simd " << simd << ", workers " << pool->size());
+          std::vector<Match2> got;
+          matcher.match(db, queries, *pool, got);
+          expect_same(got, want);
+          if (first.empty()) {
+            first = got;
+          } else {
+            expect_identical(got, first);
+          }
+        }
+      }
+      EXPECT_EQ(first[0].best_dist, 0.0f);
+      EXPECT_EQ(first[0].second_dist, 0.0f);
+      if (nq > 2) {
+        EXPECT_FALSE(first[2].valid());
+      }
+    }
+  }
+}
+
+// Distances that differ far below float resolution (1e-12 in squared distance, against an
+// approximation error of ~1e-4): the approximate ranking cannot tell the rows apart, and the
+// candidate proof must hand the query to the exact loop instead of returning a wrong row. The
+// exact best is the last row, the second the one before it.
+TEST(Matcher, NearTiesBelowFloatResolutionStayExactWithBothKernels) {
+  Pools pools;
+  constexpr int kDims = 1344;
+  constexpr std::size_t kRows = 43;
+  const DescriptorBlock base = random_block(1, kDims, 21);
+  DescriptorBlock rows(kRows, kDims);
+  for (std::size_t r = 0; r < kRows; ++r) {
+    std::copy(base.row(0).begin(), base.row(0).end(), rows.row(r).begin());
+    const std::size_t k = (r * 37) % kDims;
+    rows.row(r)[k] += 1e-6f * static_cast<float>(kRows - r);
+  }
+  DescriptorDatabase db(kDims);
+  db.add_place(rows, 0);
+  DescriptorBlock queries(2, kDims);
+  std::copy(base.row(0).begin(), base.row(0).end(), queries.row(0).begin());
+  std::copy(base.row(0).begin(), base.row(0).end(), queries.row(1).begin());
+  queries.row(1)[5] += 0.25f;  // farther, but the rows still differ from it by ~1e-6 only
+  const auto want = reference(db, queries);
+  ASSERT_EQ(want[0].best, kRows - 1);
+  ASSERT_EQ(want[0].second, kRows - 2);
+  std::vector<Match2> simd_got, eigen_got;
+  for (const bool simd : {true, false}) {
+    Matcher matcher({.query_tile = 32, .db_tile = 16, .candidates = 2, .allow_simd = simd}, 2);
+    auto& got = simd ? simd_got : eigen_got;
+    matcher.match(db, queries, pools.two, got);
+    expect_same(got, want);
+    EXPECT_EQ(matcher.last_exact_fallbacks(), 2u);  // neither list can prove its answer
+  }
+  expect_identical(simd_got, eigen_got);
+}
+
 // The paper's scale (Sec. IV-B: ~350 keypoints per place, ~300 per scan) at ISHOT's 1344 dims:
 // 30,000 database rows x 300 queries. The naive loop runs on a sample of queries and must agree.
 TEST(Matcher, FullSizeIsExactAndFasterThanANaiveLoop) {
