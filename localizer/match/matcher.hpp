@@ -6,8 +6,9 @@
 // of the sequential double sum of squared differences; ties go to the lower row.
 // The products q.d: tiles of <= 32 queries (a scan's batch) use a small-batch kernel that reads
 // the database rows in place with FMA; it is compiled for AVX2+FMA only (function attributes)
-// and chosen at run time when the CPU has both, so the binary stays baseline x86-64 and runs
-// anywhere. Otherwise (older CPU, larger tiles, allow_simd = false) Eigen's matrix product.
+// and chosen at run time when the CPU has both, so the binary stays baseline x86-64 and runs on
+// any x86-64 (other architectures build without it). Otherwise (older CPU, larger tiles,
+// allow_simd = false) Eigen's matrix product.
 // The results are identical either way.
 // Thread-safety: a DescriptorDatabase is read-only during match(); one Matcher serves one caller.
 #include <cstddef>
@@ -85,9 +86,9 @@ class Matcher {
   Matcher& operator=(Matcher&&) noexcept;
 
   // out[i] = the two nearest database rows of query row i; a query whose status is not kOk gets
-  // Match2{} (invalid). A batch of <= query_tile queries is one tile and the workers split the
-  // database (each streams its own ranges once); larger batches go as query tiles to the
-  // workers. The result does not depend on pool.size() nor on the kernel used.
+  // Match2{} (invalid). A batch of <= query_tile queries is one tile and several workers split
+  // the database (each streams its own ranges of rows once); larger batches go to the workers as
+  // query tiles. The result does not depend on pool.size() nor on the kernel used.
   // Allocates only while `out` grows (Eigen's product may allocate its packing buffers once per
   // tile, never per query; the small-batch kernel never allocates). Throws std::invalid_argument
   // when dims differ or pool.size() exceeds the workers given at construction.
