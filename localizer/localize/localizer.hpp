@@ -40,7 +40,7 @@ struct LocalizerConfig {
   int batch_size = 16;           // keypoints described and matched per voting step (Sec. V-C)
   uint64_t seed = 1;             // keypoint order; the same seed gives the same pose bit for bit
   int max_keypoints = 0;         // > 0: use at most this many (the first in the random order)
-  int max_candidates = 10;       // verifications per scan, at most
+  int max_candidates = 20;       // verifications per scan, at most
   double min_probability = 0.0;  // candidates below this posterior are not verified
   float max_range_m = 40.0f;     // scan range cut around the viewpoint (paper Sec. IV-B)
   CorrespondenceConfig correspondences;  // SHOT scan vs place (k = 1, no NNDR filter)
