@@ -36,6 +36,7 @@ struct Options {
   double success_radius_m = 3.0;
   uint64_t seed = 1;
   int max_candidates = localizer::LocalizerConfig{}.max_candidates;
+  double xi = localizer::VoterConfig{}.xi;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
   bool verify_nearest = false;
@@ -69,7 +70,8 @@ class NearestPlacesVoter final : public localizer::PlaceVoter {
       if (rejected_[p] == 0) out.push_back({p, 1.0});
     }
     const auto nearer = [this](const localizer::PlaceScore& a, const localizer::PlaceScore& b) {
-      return (centres_[a.place] - truth_).squaredNorm() < (centres_[b.place] - truth_).squaredNorm();
+      return (centres_[a.place] - truth_).squaredNorm() <
+             (centres_[b.place] - truth_).squaredNorm();
     };
     const std::size_t keep = std::min(max_candidates, out.size());
     std::partial_sort(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(keep), out.end(),
@@ -189,7 +191,9 @@ void run(const Options& o) {
   localizer::LocalizerConfig config;
   config.seed = o.seed;
   config.max_candidates = o.max_candidates;
-  LocalizeSetup setup(o.db, o.model, config, pool.size());
+  localizer::VoterConfig voter_config;
+  voter_config.xi = o.xi;
+  LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
   std::unique_ptr<NearestPlacesVoter> nearest;
   if (o.verify_nearest) {
@@ -231,7 +235,8 @@ void run(const Options& o) {
     std::ofstream csv(out_dir / "scans.csv");
     csv << "set,scan,success,status,place_id,probability,translation_error_m,rotation_error_deg,"
            "icp_residual_m2,icp_fitness_m2,keypoints,described,decided,candidates,prepare_ms,"
-           "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms\n";
+           "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms,icp_inlier_ratio,grouping_"
+           "inliers\n";
     for (const ScanResult& s : results) {
       const auto& m = s.r.time_ms;
       csv << s.set << ',' << s.scan << ',' << (s.success ? 1 : 0) << ','
@@ -240,7 +245,8 @@ void run(const Options& o) {
           << s.r.icp_residual_m2 << ',' << s.r.icp_fitness_m2 << ',' << s.r.keypoints << ','
           << s.r.described << ',' << (s.r.decided ? 1 : 0) << ',' << s.r.candidates_tried << ','
           << m.prepare << ',' << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify
-          << ',' << m.icp << ',' << m.total << '\n';
+          << ',' << m.icp << ',' << m.total << ',' << s.r.icp_inlier_ratio << ','
+          << s.r.grouping_inliers << '\n';
     }
     if (!csv) throw std::runtime_error((out_dir / "scans.csv").string() + ": cannot write");
   }
@@ -320,6 +326,10 @@ void add_eval_localization_command(CLI::App& app) {
       ->expected(1, -1);
   cmd->add_option("--success-radius-m", o->success_radius_m,
                   "Success: pose within this distance of the ground truth [m] (paper: 3)")
+      ->capture_default_str();
+  cmd->add_option("--xi", o->xi,
+                  "Voting stops once a place's posterior exceeds this (paper: 0.15; with --model)")
+      ->check(CLI::Range(0.001, 0.999))
       ->capture_default_str();
   cmd->add_option("--max-candidates", o->max_candidates,
                   "Verifications per scan, at most (places that fail are ruled out)")

@@ -26,6 +26,7 @@ struct Options {
   std::string db, model, intensity, mount, scan, cloud, cloud_format = "kitti";
   uint64_t seed = 1;
   int max_candidates = localizer::LocalizerConfig{}.max_candidates;
+  double xi = localizer::VoterConfig{}.xi;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
 };
@@ -45,7 +46,9 @@ void run(const Options& o) {
   config.seed = o.seed;
   config.max_candidates = o.max_candidates;
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-loc", -1});
-  LocalizeSetup setup(o.db, o.model, config, pool.size());
+  localizer::VoterConfig voter_config;
+  voter_config.xi = o.xi;
+  LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
 
   ScanCloud scan;
@@ -126,6 +129,10 @@ void add_localize_command(CLI::App& app) {
   cmd->add_option("SCAN", o->scan, "Recording of one static scan (.pcap)");
   cmd->add_option("--cloud", o->cloud, "A cloud file instead (sensor frame)");
   cmd->add_option("--cloud-format", o->cloud_format, "kitti, pcd or ply")->capture_default_str();
+  cmd->add_option("--xi", o->xi,
+                  "Voting stops once a place's posterior exceeds this (paper: 0.15; with --model)")
+      ->check(CLI::Range(0.001, 0.999))
+      ->capture_default_str();
   cmd->add_option("--max-candidates", o->max_candidates,
                   "Verifications per scan, at most (places that fail are ruled out)")
       ->check(CLI::Range(1, 1000))

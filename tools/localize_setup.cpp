@@ -8,7 +8,8 @@
 namespace ishot::tools {
 
 LocalizeSetup::LocalizeSetup(const std::filesystem::path& db_path, const std::string& model,
-                             const localizer::LocalizerConfig& config, int workers)
+                             const localizer::LocalizerConfig& config, int workers,
+                             const localizer::VoterConfig& voter_config)
     : db((require_file(db_path, "--db"), db_path)),
       features(localizer::feature_config_from_db(db.view())) {
   if (model.empty()) {
@@ -17,7 +18,7 @@ LocalizeSetup::LocalizeSetup(const std::filesystem::path& db_path, const std::st
   } else {
     require_file(model, "--model");
     voter = std::make_unique<localizer::ModelVoter>(localizer::read_voting_model_yaml(model),
-                                                    db.view());
+                                                    db.view(), voter_config);
   }
   localizer = std::make_unique<localizer::Localizer>(db.view(), features.features,
                                                      features.intensity, config, *voter, workers);

@@ -12,13 +12,15 @@
 #include "localizer/localize/localizer.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/place_db/place_db.hpp"
+#include "localizer/voting/voter.hpp"
 
 namespace ishot::tools {
 
 struct LocalizeSetup {
   // `model` empty: CountingVoter (no early decision). `lut` needed when the map is ISHOT-C.
   LocalizeSetup(const std::filesystem::path& db, const std::string& model,
-                const localizer::LocalizerConfig& config, int workers);
+                const localizer::LocalizerConfig& config, int workers,
+                const localizer::VoterConfig& voter_config = {});
 
   localizer::MappedPlaceDb db;
   localizer::DbFeatures features;
