@@ -29,6 +29,30 @@ void copy_rows(const DescriptorSectionView& section, uint64_t first, uint64_t co
   }
 }
 
+// The voting rows as a matcher database without a copy: a view into the (memory-mapped)
+// section, entry = {place index, keypoint within the place}. Throws PlaceDbError without it.
+DescriptorDatabase voting_view(const PlaceDbView& db, IntensityChannel intensity) {
+  const DescriptorSectionView* voting = db.find_descriptors(voting_section(intensity));
+  if (voting == nullptr) {
+    throw PlaceDbError(
+        std::string("place database lacks the \"") + voting_section(intensity) + "\" section",
+        "section table");
+  }
+  std::vector<DatabaseEntry> entries(voting->rows());
+  for (std::size_t p = 0; p < db.place_count(); ++p) {
+    const uint64_t first = db.keypoint_first(p), count = db.keypoint_count(p);
+    if (first + count > entries.size()) {
+      throw PlaceDbError("place " + std::to_string(p) + "'s keypoints lie beyond the \"" +
+                             voting_section(intensity) + "\" rows",
+                         voting_section(intensity));
+    }
+    for (uint64_t k = 0; k < count; ++k) {
+      entries[first + k] = {static_cast<uint32_t>(p), static_cast<uint32_t>(k)};
+    }
+  }
+  return DescriptorDatabase(voting->dims, voting->values, voting->status, std::move(entries));
+}
+
 }  // namespace
 
 const char* to_string(LocalizeStatus status) noexcept {
@@ -82,7 +106,7 @@ struct Localizer::State {
         features(f),
         intensity(i),
         voter(v),
-        vote_db(descriptor_dims(DescriptorKind::kIshot, f)),
+        vote_db(voting_view(d, i)),
         matcher(c.matcher, workers),
         grouping(c.grouping),
         icp(c.icp) {}
@@ -237,11 +261,6 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
       state_->shot_section->dims != kShotDims) {
     throw PlaceDbError("place database descriptor dims differ from the feature config",
                        "section table");
-  }
-  DescriptorBlock block;
-  for (std::size_t p = 0; p < db.place_count(); ++p) {
-    copy_rows(*voting, db.keypoint_first(p), db.keypoint_count(p), block);
-    state_->vote_db.add_place(block, static_cast<uint32_t>(p));
   }
   state_->batch.reserve(static_cast<std::size_t>(config_.batch_size));
 }

@@ -81,8 +81,9 @@ struct LocalizeResult {
 
 class Localizer {
  public:
-  // Builds the voting matcher database from db's voting section (a copy of its ok rows) and the
-  // per-worker scratch for up to `workers`. `features`: the map's (feature_config_from_db).
+  // Matches against db's voting section in place (a view: no copy of the rows; 4 bytes of norm
+  // and 8 of entry per row) and makes the per-worker scratch for up to `workers`. `features`:
+  // the map's (feature_config_from_db).
   // Throws std::invalid_argument / PlaceDbError on a database without the needed sections.
   Localizer(const PlaceDbView& db, const FeatureConfig& features, IntensityChannel intensity,
             const LocalizerConfig& config, PlaceVoter& voter, int workers);

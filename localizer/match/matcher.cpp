@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <Eigen/Core>
 
@@ -183,7 +184,32 @@ DescriptorDatabase::DescriptorDatabase(int dims) : dims_(dims) {
   if (dims <= 0) throw std::invalid_argument("DescriptorDatabase: dims must be > 0");
 }
 
+DescriptorDatabase::DescriptorDatabase(int dims, std::span<const float> rows,
+                                       std::span<const uint8_t> status,
+                                       std::vector<DatabaseEntry> entries)
+    : DescriptorDatabase(dims) {
+  const auto d = static_cast<std::size_t>(dims);
+  if (rows.size() != status.size() * d || entries.size() != status.size()) {
+    throw std::invalid_argument("DescriptorDatabase view: " + std::to_string(rows.size()) +
+                                " values, " + std::to_string(status.size()) + " statuses and " +
+                                std::to_string(entries.size()) + " entries for " +
+                                std::to_string(dims) + " dims");
+  }
+  view_ = rows.data();
+  entries_ = std::move(entries);
+  norms2_.resize(status.size());
+  for (std::size_t i = 0; i < status.size(); ++i) {
+    if (static_cast<FeatureStatus>(status[i]) != FeatureStatus::kOk) {
+      norms2_[i] = kInf;
+      continue;
+    }
+    norms2_[i] = static_cast<float>(squared_norm(rows.data() + i * d, dims));
+    max_norm2_ = std::max(max_norm2_, norms2_[i]);
+  }
+}
+
 void DescriptorDatabase::add(const DescriptorBlock& block, std::span<const DatabaseEntry> entries) {
+  if (view_ != nullptr) throw std::logic_error("DescriptorDatabase::add: the database is a view");
   if (block.rows() == 0) return;
   if (block.dims() != dims_) {
     throw std::invalid_argument("DescriptorDatabase::add: block has " +
@@ -216,7 +242,7 @@ void DescriptorDatabase::add_place(const DescriptorBlock& block, uint32_t place_
 }
 
 std::span<const float> DescriptorDatabase::row(std::size_t row) const noexcept {
-  return {values_.data() + row * static_cast<std::size_t>(dims_), static_cast<std::size_t>(dims_)};
+  return {data() + row * static_cast<std::size_t>(dims_), static_cast<std::size_t>(dims_)};
 }
 
 struct Matcher::Scratch {
@@ -357,6 +383,7 @@ void Matcher::match(const DescriptorDatabase& db, const DescriptorBlock& queries
         first = kNone;
         second = kNone;
         for (std::size_t r = 0; r < nd; ++r) {
+          if (db.excluded(r)) continue;
           offer({exact_dist2(q, db.row(r).data(), dims), static_cast<uint32_t>(r)}, first, second);
         }
       }

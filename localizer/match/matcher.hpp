@@ -42,13 +42,20 @@ struct DatabaseEntry {
   uint32_t keypoint = 0;  // index into that place's keypoints / descriptor rows
 };
 
-// The ok rows of many DescriptorBlocks in one contiguous row-major array. Rows keep the order in
-// which they were added. Allocates while it grows; read-only (and thread-safe) afterwards.
+// Descriptor rows in one contiguous row-major array: either owned (the ok rows of many
+// DescriptorBlocks, in the order added; allocates while it grows) or a view over rows that
+// outlive it (a memory-mapped place database: no copy). A view keeps every row; rows whose status
+// is not kOk are excluded from matching (squared norm +inf: never a candidate, skipped by the
+// exact fallback). Read-only (and thread-safe) once filled.
 class DescriptorDatabase {
  public:
   explicit DescriptorDatabase(int dims);
+  // The view: rows.size() == status.size() * dims == entries.size() * dims. Computes the squared
+  // norms (4 bytes a row). Throws std::invalid_argument on mismatched sizes.
+  DescriptorDatabase(int dims, std::span<const float> rows, std::span<const uint8_t> status,
+                     std::vector<DatabaseEntry> entries);
   // Appends the rows of `block` whose status is kOk; entries[i] describes block row i. Throws
-  // std::invalid_argument when dims or the entry count do not match.
+  // std::invalid_argument when dims or the entry count do not match, std::logic_error on a view.
   void add(const DescriptorBlock& block, std::span<const DatabaseEntry> entries);
   // Same, with entry {place_id, row index} for every block row.
   void add_place(const DescriptorBlock& block, uint32_t place_id);
@@ -57,14 +64,17 @@ class DescriptorDatabase {
   [[nodiscard]] int dims() const noexcept { return dims_; }
   [[nodiscard]] const DatabaseEntry& entry(std::size_t row) const noexcept { return entries_[row]; }
   [[nodiscard]] std::span<const float> row(std::size_t row) const noexcept;
-  [[nodiscard]] const float* data() const noexcept { return values_.data(); }
+  [[nodiscard]] const float* data() const noexcept { return view_ ? view_ : values_.data(); }
+  [[nodiscard]] bool excluded(std::size_t row) const noexcept { return !(norms2_[row] < kInf); }
   [[nodiscard]] std::span<const float> squared_norms() const noexcept { return norms2_; }
-  [[nodiscard]] float max_squared_norm() const noexcept { return max_norm2_; }
+  [[nodiscard]] float max_squared_norm() const noexcept { return max_norm2_; }  // of the others
 
  private:
+  static constexpr float kInf = std::numeric_limits<float>::infinity();
   int dims_;
-  std::vector<float> values_;  // size() x dims, row-major
-  std::vector<float> norms2_;  // ||row||^2 (computed in double)
+  const float* view_ = nullptr;  // the viewed rows, or nullptr when owned
+  std::vector<float> values_;    // owned: size() x dims, row-major
+  std::vector<float> norms2_;    // ||row||^2 (computed in double); +inf = excluded
   float max_norm2_ = 0.0f;
   std::vector<DatabaseEntry> entries_;
 };

@@ -196,6 +196,67 @@ TEST(Matcher, OnlyOkRowsTakePart) {
   EXPECT_GT(got[0].best_dist, 0.0f);  // the skipped row 3 would have been at distance 0
 }
 
+// A view over rows it does not own (a mapped place database): the same matches as an owned
+// database of the ok rows, row numbers mapped; the excluded (zero) rows never appear, not even
+// for a query that is zero itself (every other row is then equally far: ties, the exact loop)
+// or one equal to an excluded row's pre-zeroing values; a view refuses add().
+TEST(Matcher, ViewOverAllRowsEqualsOwnedDatabaseOfTheOkRows) {
+  Pools pools;
+  const int dims = 37;
+  DescriptorBlock block = random_block(300, dims, 21);
+  std::vector<uint8_t> status(300, static_cast<uint8_t>(FeatureStatus::kOk));
+  for (const std::size_t bad : {0u, 5u, 6u, 150u, 299u}) {
+    status[bad] = static_cast<uint8_t>(FeatureStatus::kTooFewNeighbors);
+    block.status(bad) = FeatureStatus::kTooFewNeighbors;
+  }
+  DescriptorBlock queries = random_block(12, dims, 22);
+  std::copy(block.row(150).begin(), block.row(150).end(), queries.row(1).begin());
+  for (std::size_t bad = 0; bad < 300; ++bad) {
+    if (block.status(bad) == FeatureStatus::kOk) continue;
+    std::fill(block.row(bad).begin(), block.row(bad).end(), 0.0f);  // the place db's contract
+  }
+  std::fill(queries.row(2).begin(), queries.row(2).end(), 0.0f);
+  std::vector<DatabaseEntry> entries(300);
+  std::vector<uint32_t> ok_rows;  // view row of owned row j
+  for (uint32_t i = 0; i < 300; ++i) {
+    entries[i] = {i / 50, i % 50};
+    if (block.status(i) == FeatureStatus::kOk) ok_rows.push_back(i);
+  }
+  DescriptorDatabase owned(dims);
+  owned.add(block, entries);
+  ASSERT_EQ(owned.size(), 295u);
+  const std::span<const float> values(block.row(0).data(), 300u * dims);
+  DescriptorDatabase view(dims, values, status, entries);
+  ASSERT_EQ(view.size(), 300u);
+  EXPECT_EQ(view.data(), block.row(0).data());  // no copy
+  EXPECT_TRUE(view.excluded(5));
+  EXPECT_FALSE(view.excluded(7));
+  EXPECT_EQ(view.max_squared_norm(), owned.max_squared_norm());
+  for (const bool simd : {true, false}) {
+    for (platform::WorkerPool* pool : {&pools.one, &pools.two}) {
+      Matcher matcher({.query_tile = 8, .db_tile = 64, .candidates = 4, .allow_simd = simd},
+                      pool->size());
+      std::vector<Match2> from_view, from_owned;
+      matcher.match(view, queries, *pool, from_view);
+      matcher.match(owned, queries, *pool, from_owned);
+      ASSERT_EQ(from_view.size(), from_owned.size());
+      for (std::size_t q = 0; q < from_view.size(); ++q) {
+        SCOPED_TRACE(q);
+        ASSERT_TRUE(from_view[q].valid());
+        EXPECT_EQ(from_view[q].best, ok_rows[from_owned[q].best]);
+        EXPECT_EQ(from_view[q].second, ok_rows[from_owned[q].second]);
+        EXPECT_EQ(from_view[q].best_dist, from_owned[q].best_dist);
+        EXPECT_EQ(from_view[q].second_dist, from_owned[q].second_dist);
+        EXPECT_TRUE(view.entry(from_view[q].best).place_id == from_view[q].best / 50);
+        EXPECT_FALSE(view.excluded(from_view[q].best));
+        EXPECT_FALSE(view.excluded(from_view[q].second));
+      }
+    }
+  }
+  EXPECT_THROW(view.add(block, entries), std::logic_error);
+  EXPECT_THROW(DescriptorDatabase(dims, values.first(100), status, entries), std::invalid_argument);
+}
+
 TEST(Matcher, SetupErrorsThrow) {
   Pools pools;
   EXPECT_THROW(Matcher({.candidates = 1}, 1), std::invalid_argument);
