@@ -221,7 +221,10 @@ void DescriptorDatabase::add(const DescriptorBlock& block, std::span<const Datab
                                 " entries for " + std::to_string(block.rows()) + " rows");
   }
   const std::size_t ok = block.count_ok();
-  values_.reserve(values_.size() + ok * static_cast<std::size_t>(dims_));
+  // Geometric growth: an exact reserve per call would copy the whole database on every add
+  // (quadratic: 40 s for the 228 places of the paper scenario, measured).
+  const std::size_t need = values_.size() + ok * static_cast<std::size_t>(dims_);
+  if (need > values_.capacity()) values_.reserve(std::max(need, 2 * values_.capacity()));
   for (std::size_t i = 0; i < block.rows(); ++i) {
     if (block.status(i) != FeatureStatus::kOk) continue;
     const auto r = block.row(i);
