@@ -250,14 +250,11 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
   FeatureConfig f = features;
   f.max_range_m = config_.max_range_m;
   state_ = std::make_unique<State>(db, f, intensity, config_, voter, workers);
-  const DescriptorSectionView* voting = db.find_descriptors(voting_section(intensity));
   state_->shot_section = db.find_descriptors(kVerifySection);
-  if (voting == nullptr || state_->shot_section == nullptr) {
-    throw PlaceDbError(std::string("place database lacks the \"") + voting_section(intensity) +
-                           "\" or \"shot\" section",
-                       "section table");
+  if (state_->shot_section == nullptr) {
+    throw PlaceDbError("place database lacks the \"shot\" section", "section table");
   }
-  if (voting->dims != descriptor_dims(DescriptorKind::kIshot, f) ||
+  if (state_->vote_db.dims() != descriptor_dims(DescriptorKind::kIshot, f) ||
       state_->shot_section->dims != kShotDims) {
     throw PlaceDbError("place database descriptor dims differ from the feature config",
                        "section table");
