@@ -35,8 +35,7 @@ struct Options {
   std::vector<std::string> scans;
   double success_radius_m = 3.0;
   uint64_t seed = 1;
-  int max_candidates = localizer::LocalizerConfig{}.max_candidates;
-  double xi = localizer::VoterConfig{}.xi;
+  LocalizeOptions localize;  // --xi, --max-candidates
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
   bool verify_nearest = false;
@@ -190,9 +189,9 @@ void run(const Options& o) {
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-evl", -1});
   localizer::LocalizerConfig config;
   config.seed = o.seed;
-  config.max_candidates = o.max_candidates;
+  config.max_candidates = o.localize.max_candidates;
   localizer::VoterConfig voter_config;
-  voter_config.xi = o.xi;
+  voter_config.xi = o.localize.xi;
   LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
   std::unique_ptr<NearestPlacesVoter> nearest;
@@ -327,14 +326,7 @@ void add_eval_localization_command(CLI::App& app) {
   cmd->add_option("--success-radius-m", o->success_radius_m,
                   "Success: pose within this distance of the ground truth [m] (paper: 3)")
       ->capture_default_str();
-  cmd->add_option("--xi", o->xi,
-                  "Voting stops once a place's posterior exceeds this (paper: 0.15; with --model)")
-      ->check(CLI::Range(0.001, 0.999))
-      ->capture_default_str();
-  cmd->add_option("--max-candidates", o->max_candidates,
-                  "Verifications per scan, at most (places that fail are ruled out)")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
+  add_localize_options(*cmd, o->localize);
   cmd->add_option("--seed", o->seed, "Keypoint order seed")->capture_default_str();
   cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();
   cmd->add_option("--out", o->out, "Results folder (created)")->required();

@@ -25,8 +25,7 @@ namespace fs = std::filesystem;
 struct Options {
   std::string db, model, intensity, mount, scan, cloud, cloud_format = "kitti";
   uint64_t seed = 1;
-  int max_candidates = localizer::LocalizerConfig{}.max_candidates;
-  double xi = localizer::VoterConfig{}.xi;
+  LocalizeOptions localize;  // --xi, --max-candidates
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
 };
@@ -44,10 +43,10 @@ void run(const Options& o) {
   if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
   localizer::LocalizerConfig config;
   config.seed = o.seed;
-  config.max_candidates = o.max_candidates;
+  config.max_candidates = o.localize.max_candidates;
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-loc", -1});
   localizer::VoterConfig voter_config;
-  voter_config.xi = o.xi;
+  voter_config.xi = o.localize.xi;
   LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
 
@@ -129,14 +128,7 @@ void add_localize_command(CLI::App& app) {
   cmd->add_option("SCAN", o->scan, "Recording of one static scan (.pcap)");
   cmd->add_option("--cloud", o->cloud, "A cloud file instead (sensor frame)");
   cmd->add_option("--cloud-format", o->cloud_format, "kitti, pcd or ply")->capture_default_str();
-  cmd->add_option("--xi", o->xi,
-                  "Voting stops once a place's posterior exceeds this (paper: 0.15; with --model)")
-      ->check(CLI::Range(0.001, 0.999))
-      ->capture_default_str();
-  cmd->add_option("--max-candidates", o->max_candidates,
-                  "Verifications per scan, at most (places that fail are ruled out)")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
+  add_localize_options(*cmd, o->localize);
   cmd->add_option("--seed", o->seed, "Keypoint order seed (same seed, same pose)")
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();

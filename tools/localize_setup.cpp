@@ -1,5 +1,7 @@
 #include "tools/localize_setup.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include "config/intensity_lut_yaml.hpp"
 #include "localizer/localize/model_voter.hpp"
 #include "localizer/voting/voting_model_yaml.hpp"
@@ -22,6 +24,17 @@ LocalizeSetup::LocalizeSetup(const std::filesystem::path& db_path, const std::st
   }
   localizer = std::make_unique<localizer::Localizer>(db.view(), features.features,
                                                      features.intensity, config, *voter, workers);
+}
+
+void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
+  cmd.add_option("--xi", o.xi,
+                 "Voting stops once a place's posterior exceeds this (paper: 0.15; with --model)")
+      ->check(CLI::Range(0.001, 0.999))
+      ->capture_default_str();
+  cmd.add_option("--max-candidates", o.max_candidates,
+                 "Verifications per scan, at most (places that fail are ruled out)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
 }
 
 std::optional<calib::IntensityLut> read_lut_for(const localizer::DbFeatures& f,

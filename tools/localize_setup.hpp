@@ -14,6 +14,10 @@
 #include "localizer/place_db/place_db.hpp"
 #include "localizer/voting/voter.hpp"
 
+namespace CLI {
+class App;
+}  // namespace CLI
+
 namespace ishot::tools {
 
 struct LocalizeSetup {
@@ -27,6 +31,14 @@ struct LocalizeSetup {
   std::unique_ptr<localizer::PlaceVoter> voter;
   std::unique_ptr<localizer::Localizer> localizer;
 };
+
+// The localizer knobs that `localize` and `eval-localization` share, and their options
+// (--xi, --max-candidates, with range checks and the defaults shown in --help).
+struct LocalizeOptions {
+  int max_candidates = localizer::LocalizerConfig{}.max_candidates;
+  double xi = localizer::VoterConfig{}.xi;
+};
+void add_localize_options(CLI::App& cmd, LocalizeOptions& o);
 
 // --intensity: the LUT, required when the map was built with ISHOT-C.
 [[nodiscard]] std::optional<calib::IntensityLut> read_lut_for(const localizer::DbFeatures& f,
