@@ -44,7 +44,10 @@ struct LocalizerConfig {
   double min_probability = 0.0;  // candidates below this posterior are not verified
   float max_range_m = 40.0f;     // scan range cut around the viewpoint (paper Sec. IV-B)
   CorrespondenceConfig correspondences;  // SHOT scan vs place (k = 1, no NNDR filter)
-  GroupingConfig grouping;               // min cluster 8, consensus 7 m (Sec. V-C)
+  // Min cluster 8 (Sec. V-C). Looser than GroupingConfig's own 1.2 m / 0.6 m because ICP refines
+  // the pose and decides: on the paper scenario 1.2/0.6 -> 4/2 m took success from 73 % to 88 %
+  // at the same median time and no more wrong poses (docs/localization.md).
+  GroupingConfig grouping{.consensus_resolution_m = 4.0f, .inlier_distance_m = 2.0f};
   IcpConfig icp;                         // accepted = the eps_ICP test (docs/icp.md)
   MatcherConfig matcher;
 };
