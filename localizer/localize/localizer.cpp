@@ -286,13 +286,12 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   s.voter.reset();
   r.status = LocalizeStatus::kNoCandidate;
   std::size_t next = 0;  // position in s.order of the next keypoint to describe
-  bool first_decision = true;
   while (r.candidates_tried < config_.max_candidates) {
     // After a rejection at least one more batch: the renormalised posterior of the first batch
     // alone would send the whole verification budget to its runners-up.
     if (r.candidates_tried > 0 && next < use) s.vote_batch(next, use, config_, pool, r);
     const bool decided = s.vote(next, use, config_, pool, r);
-    if (first_decision) r.decided = decided, first_decision = false;
+    if (r.candidates_tried == 0) r.decided = decided;  // the first decision
     if (r.described == 0) {
       r.status = LocalizeStatus::kNoKeypoints;
       break;

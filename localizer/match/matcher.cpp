@@ -220,11 +220,8 @@ void DescriptorDatabase::add(const DescriptorBlock& block, std::span<const Datab
     throw std::invalid_argument("DescriptorDatabase::add: " + std::to_string(entries.size()) +
                                 " entries for " + std::to_string(block.rows()) + " rows");
   }
-  const std::size_t ok = block.count_ok();
-  // Geometric growth: an exact reserve per call would copy the whole database on every add
-  // (quadratic: 40 s for the 228 places of the paper scenario, measured).
-  const std::size_t need = values_.size() + ok * static_cast<std::size_t>(dims_);
-  if (need > values_.capacity()) values_.reserve(std::max(need, 2 * values_.capacity()));
+  // No reserve here: insert() grows geometrically, an exact reserve per call copies the whole
+  // database on every add (228 places x 260 rows x 1344 dims: 21.8 s against 0.44 s, measured).
   for (std::size_t i = 0; i < block.rows(); ++i) {
     if (block.status(i) != FeatureStatus::kOk) continue;
     const auto r = block.row(i);

@@ -116,9 +116,9 @@ TEST_F(LocalizeCli, BuildMapFitModelAndLocalizeAGatorScanNearTheGroundTruth) {
   text << model.rdbuf();
   EXPECT_NE(text.str().find("ishot-voting-model"), std::string::npos) << text.str();
 
-  // The tiny gator scan has ~26 ISS-BR keypoints: voting decides after one batch, but no
-  // candidate gives a consistent cluster of 8 (docs/localization.md), so it may report "not
-  // verified" (exit code 1). Either way the JSON is complete; a success must be near the truth.
+  // The tiny gator scan has few ISS-BR keypoints; with the localizer's grouping tolerance it
+  // localizes (1.5 cm, measured), with a tighter one it reported "not verified" (exit code 1).
+  // Either way the JSON is complete; a success must be near the truth.
   const fs::path gator = *dir_ / "tiny/test/gator";
   const CommandResult r =
       run_ishot("localize " + common() + " --json " + (gator / "scan_000.pcap").string());
@@ -170,8 +170,8 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
         "median_translation_error_m", "median_rotation_error_deg"}) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
   }
-  // Measured on tiny seed 3: pole localized (0.02 m), gator and occlusion not verified (too few
-  // keypoints for a cluster of 8); overall = the last success_rate in the document.
+  // Measured on tiny seed 3: all three localized (median 1.6 cm); before the localizer's looser
+  // grouping only pole was. overall = the last success_rate in the document.
   const double overall = json_number(json.substr(json.find("\"overall\"")), "success_rate");
   EXPECT_GE(overall, 1.0 / 3.0 - 1e-9) << json;
   EXPECT_TRUE(fs::exists(*dir_ / "results/scans.csv"));
