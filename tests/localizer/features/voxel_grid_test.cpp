@@ -104,6 +104,34 @@ TEST(Voxelize, PointsOnALeafFaceBelongToTheUpperLeaf) {
   EXPECT_FLOAT_EQ(out.x[3], 1.0f);
 }
 
+// Every float within 3 ulps of a leaf face, for faces up to ~1e11 leaves out, lands where
+// floor(v / leaf) puts it. For the last two leaf sizes a product with 1 / leaf (instead of the
+// division) puts v = 2^n * leaf one leaf low.
+TEST(Voxelize, FloatsNextToLeafFacesMatchTheDivision) {
+  for (const float leaf : {0.4f, 0.05f, 0.3f, 1.7f, 0.1f, 9.99041462f, 1.47609127f}) {
+    Cloud in;
+    for (const double scale : {1.0, 1024.0, 1.0e6, 3.0e8}) {
+      for (int k = -300; k <= 300; ++k) {
+        const float face = static_cast<float>(static_cast<double>(k) * scale * leaf);
+        float v = face;
+        for (int step = 0; step < 3; ++step) v = std::nextafter(v, -INFINITY);
+        for (int step = 0; step < 7; ++step, v = std::nextafter(v, INFINITY)) {
+          in.push_back(v, 0.0f, 0.0f, static_cast<float>(step));
+        }
+      }
+    }
+    Cloud out;
+    voxelize(in, {.leaf_size_m = leaf}, out);
+    const Cloud ref = reference_voxelize(in, leaf);
+    ASSERT_EQ(out.size(), ref.size()) << "leaf " << leaf;
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+      // Same members -> the same double sums in the same order -> the same bits.
+      ASSERT_EQ(out.x[i], ref.x[i]) << "leaf " << leaf << ", voxel " << i;
+      ASSERT_EQ(out.intensity[i], ref.intensity[i]) << "leaf " << leaf << ", voxel " << i;
+    }
+  }
+}
+
 TEST(Voxelize, OrderIsZMajorThenYThenX) {
   Cloud in;
   in.push_back(0.1f, 0.1f, 1.1f, 0.0f);  // (0, 0, 1)
