@@ -125,6 +125,10 @@ void validate(const VehicleConfig& c) {
   if (!(std::isfinite(l.max_range_m) && l.max_range_m > 0.0)) {
     throw E("localize.max_range_m must be a finite number > 0, got " + str(l.max_range_m));
   }
+  if (!(std::isfinite(l.dense_residual_m2) && l.dense_residual_m2 > 0.0)) {
+    throw E("localize.dense_residual_m2 must be a finite number > 0 [m^2], got " +
+            str(l.dense_residual_m2));
+  }
 
   check_at_least("warmup_scans", c.warmup_scans, 0);
   check_finite_at_least("test_localize_delay_s", c.test_localize_delay_s, 0.0);

@@ -69,6 +69,10 @@ struct LocalizeKnobs {
   int max_candidates = 120;   // verifications per scan, at most (localizer/localize/localizer.hpp)
   int rotations = 2;          // mount turns per scan (the paper: 2)
   double max_range_m = 40.0;  // scan range cut around the viewpoint (paper Sec. IV-B)
+  // ICP residual gate of the dense fallback for keypoint-poor scans [m^2]; sensor-dependent:
+  // true poses fit at ~0.001 on the simulated VLP-16, ~0.006 on KITTI's HDL-64
+  // (localizer/localize/localizer.hpp DenseFallbackConfig).
+  double dense_residual_m2 = 0.005;
 };
 
 struct VehicleConfig {

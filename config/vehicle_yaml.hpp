@@ -8,7 +8,7 @@
 //   threads: {receive, assemble, localize: {name, cpu, fifo_priority}, workers,
 //             first_worker_cpu, lock_memory}
 //   outputs: {json_stdout, pose_file, udp, health_period_s}
-//   localize: {seed, xi, max_candidates, rotations, max_range_m}
+//   localize: {seed, xi, max_candidates, rotations, max_range_m, dense_residual_m2}
 //   warmup_scans
 // Every other key is optional and keeps the struct's default. Strict: unknown keys anywhere and
 // wrong value types are refused naming the key path; the result is validate()d. Every failure

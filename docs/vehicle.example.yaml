@@ -64,6 +64,9 @@ localize:
   max_candidates: 120    # places verified per scan, at most (>= 1)
   rotations: 2           # mount turns per assembled scan (1..100; the paper: 2)
   max_range_m: 40.0      # metres: scan range cut around the viewpoint (> 0)
+  dense_residual_m2: 0.005  # m^2: ICP residual gate of the second try of a scan with < 60
+                           # keypoints (> 0; sensor-dependent: true poses fit at ~0.001 on the
+                           # simulated VLP-16, ~0.006 on KITTI's HDL-64)
 
 warmup_scans: 1          # scans that warm the pipeline up (first-time allocations) before
                          # allocations are counted (>= 0)

@@ -14,6 +14,7 @@ namespace ishot::runtime {
   l.max_candidates = c.localize.max_candidates;
   l.max_range_m = static_cast<float>(c.localize.max_range_m);
   l.max_keypoints = c.capacities.max_keypoints;
+  l.dense_fallback.accept_residual_m2 = c.localize.dense_residual_m2;
   return l;
 }
 

@@ -1,6 +1,8 @@
 #include "localizer/localize/localizer.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <utility>
 #include <stdexcept>
 #include <string>
 
@@ -114,6 +116,13 @@ struct Localizer::State {
   std::vector<Eigen::Vector3f> scan_positions, place_positions;
   GroupingResult group;
   bool scan_shot_ready = false;  // scan_shot / scan_positions hold this scan's SHOT
+  // The dense fallback (DenseFallbackConfig): the places verified so far, in order, and the SHOT
+  // of the scan's dense points.
+  std::vector<PlaceScore> tried;
+  Keypoints dense_points;
+  std::vector<std::pair<uint64_t, uint32_t>> dense_cells;  // (cell key, voxel index)
+  DescriptorBlock dense_shot;
+  std::vector<Eigen::Vector3f> dense_positions;
   Cloud target;
   Normals target_normals;
 
@@ -183,6 +192,7 @@ struct Localizer::State {
   bool verify(const PlaceScore& candidate, const LocalizerConfig& config,
               platform::WorkerPool& pool, LocalizeResult& r) {
     ++r.candidates_tried;
+    tried.push_back(candidate);
     int64_t t = platform::monotonic_ns();
     if (!scan_shot_ready) {  // SHOT of every scan keypoint, once per scan, only when needed
       compute_shot(prepared.voxels, prepared.normals, *prepared.search, prepared.keypoints,
@@ -190,7 +200,55 @@ struct Localizer::State {
       keypoint_positions(prepared.voxels, prepared.keypoints, scan_positions);
       scan_shot_ready = true;
     }
-    const std::size_t p = candidate.place;
+    load_place_shot(candidate.place);
+    find_correspondences(scan_shot, place_shot, config.correspondences, pool, correspondences);
+    grouping.run(scan_positions, place_positions, correspondences, group);
+    r.time_ms.verify += ms_since(t);
+    return refine(candidate, config.icp.accept_residual_m2, pool, r);
+  }
+
+  // The dense fallback's verification: each place keypoint's nearest dense scan point.
+  bool verify_dense(const PlaceScore& candidate, const LocalizerConfig& config,
+                    platform::WorkerPool& pool, LocalizeResult& r) {
+    ++r.candidates_tried;
+    const int64_t t = platform::monotonic_ns();
+    load_place_shot(candidate.place);
+    find_correspondences(place_shot, dense_shot, config.correspondences, pool, correspondences);
+    for (Correspondence& c : correspondences) std::swap(c.query, c.target);  // query = scan row
+    grouping.run(dense_positions, place_positions, correspondences, group);
+    r.time_ms.verify += ms_since(t);
+    return refine(candidate, config.dense_fallback.accept_residual_m2, pool, r);
+  }
+
+  // SHOT of one scan voxel with a normal per cell of spacing_m (the lowest index in the cell),
+  // into dense_shot / dense_positions.
+  void describe_dense(float spacing_m, platform::WorkerPool& pool) {
+    const Cloud& v = prepared.voxels;
+    const auto cell = [spacing_m](float c) {  // 21 bits an axis (cells wrap beyond 1e6)
+      constexpr int64_t kOffset = int64_t{1} << 20;
+      return static_cast<uint64_t>(static_cast<int64_t>(std::floor(c / spacing_m)) + kOffset) &
+             0x1fffffu;
+    };
+    dense_cells.clear();
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (prepared.normals.valid[i] == 0) continue;
+      dense_cells.push_back(
+          {(cell(v.x[i]) << 42) | (cell(v.y[i]) << 21) | cell(v.z[i]), static_cast<uint32_t>(i)});
+    }
+    std::sort(dense_cells.begin(), dense_cells.end());
+    dense_points.clear();
+    for (std::size_t c = 0; c < dense_cells.size(); ++c) {
+      if (c == 0 || dense_cells[c].first != dense_cells[c - 1].first) {
+        dense_points.push_back(dense_cells[c].second);
+      }
+    }
+    std::sort(dense_points.begin(), dense_points.end());
+    compute_shot(v, prepared.normals, *prepared.search, dense_points, features.shot, pool,
+                 dense_shot);
+    keypoint_positions(v, dense_points, dense_positions);
+  }
+
+  void load_place_shot(std::size_t p) {
     const uint64_t kp_first = db.keypoint_first(p), kp_count = db.keypoint_count(p);
     copy_rows(*shot_section, kp_first, kp_count, place_shot);
     place_positions.resize(kp_count);
@@ -198,12 +256,15 @@ struct Localizer::State {
       place_positions[i] = {db.keypoint_x[kp_first + i], db.keypoint_y[kp_first + i],
                             db.keypoint_z[kp_first + i]};
     }
-    find_correspondences(scan_shot, place_shot, config.correspondences, pool, correspondences);
-    grouping.run(scan_positions, place_positions, correspondences, group);
-    r.time_ms.verify += ms_since(t);
-    if (!group.found()) return false;
+  }
 
-    t = platform::monotonic_ns();
+  // ICP from the grouping's transform, when it found one; accepted also needs the residual at
+  // most max_residual_m2.
+  bool refine(const PlaceScore& candidate, double max_residual_m2, platform::WorkerPool& pool,
+              LocalizeResult& r) {
+    if (!group.found()) return false;
+    const std::size_t p = candidate.place;
+    const int64_t t = platform::monotonic_ns();
     load_target(p);
     const NeighborSearch target_search(target);
     const IcpResult icp_result = icp.align(prepared.voxels, target, target_normals, target_search,
@@ -213,7 +274,7 @@ struct Localizer::State {
     r.icp_residual_m2 = icp_result.residual_m2;
     r.icp_fitness_m2 = icp_result.fitness_m2;
     r.icp_inlier_ratio = icp_result.inlier_ratio;
-    if (!icp_result.accepted) return false;
+    if (!icp_result.accepted || icp_result.residual_m2 > max_residual_m2) return false;
     r.success = true;
     r.status = LocalizeStatus::kLocalized;
     r.T_map_base = icp_result.T_target_source;
@@ -247,6 +308,13 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
   if (config_.max_candidates < 1) {
     throw std::invalid_argument("LocalizerConfig.max_candidates must be >= 1");
   }
+  const DenseFallbackConfig& dense = config_.dense_fallback;
+  if (!(dense.spacing_m > 0.0f) || !std::isfinite(dense.spacing_m)) {
+    throw std::invalid_argument("LocalizerConfig.dense_fallback.spacing_m must be finite and > 0");
+  }
+  if (!(dense.accept_residual_m2 > 0.0)) {
+    throw std::invalid_argument("LocalizerConfig.dense_fallback.accept_residual_m2 must be > 0");
+  }
   FeatureConfig f = features;
   f.max_range_m = config_.max_range_m;
   state_ = std::make_unique<State>(db, f, intensity, config_, voter, workers);
@@ -271,6 +339,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   const int64_t t_start = platform::monotonic_ns();
   s.prepare(scan, intensity_calibrated, viewpoint, pool);
   s.scan_shot_ready = false;
+  s.tried.clear();
   r.time_ms.prepare = ms_since(t_start);
 
   // --- Voting on random batches (Sec. IV-E), verification in posterior order (Sec. IV-F).
@@ -318,6 +387,18 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
     if (!decided || below_min) break;  // undecided = every keypoint used, score order tried
   }
   if (r.candidates_tried > 0) r.status = LocalizeStatus::kNotVerified;
+  const DenseFallbackConfig& dense = config_.dense_fallback;
+  if (n < static_cast<std::size_t>(std::max(dense.below_keypoints, 0)) && !s.tried.empty()) {
+    const int64_t t = platform::monotonic_ns();
+    s.describe_dense(dense.spacing_m, pool);
+    r.time_ms.verify += ms_since(t);
+    for (const PlaceScore& candidate : s.tried) {
+      if (s.verify_dense(candidate, config_, pool, r)) {
+        r.dense_fallback = true;
+        break;
+      }
+    }
+  }
   r.time_ms.total = ms_since(t_start);
   return r;
 }
@@ -328,6 +409,7 @@ const PreparedCloud& Localizer::prepare_scan(const Cloud& scan,
                                              platform::WorkerPool& pool) {
   state_->prepare(scan, intensity_calibrated, viewpoint, pool);
   state_->scan_shot_ready = false;
+  state_->tried.clear();
   return state_->prepared;
 }
 

@@ -36,6 +36,19 @@
 
 namespace ishot::localizer {
 
+// The second try of a keypoint-poor scan (open terrain, one long plain wall): with a few dozen
+// ISS-BR keypoints there are not 8 consistent SHOT correspondences in any place, the right one
+// included. When such a scan fails, the places it verified are verified again, in the same order,
+// with SHOT at one voxel per spacing_m cell of the scan instead of its keypoints (each place
+// keypoint's nearest scan descriptor is its correspondence), and ICP is accepted only with the
+// stricter residual: these scenes constrain a pose weakly, and look-alike wall-and-terrain
+// places fit at ~0.01 m^2 where the true pose fits at ~0.001 (docs/localization.md).
+struct DenseFallbackConfig {
+  int below_keypoints = 60;           // scans with fewer keypoints get it (0 = never)
+  float spacing_m = 1.0f;             // one scan voxel (with a normal) per cell of this size
+  double accept_residual_m2 = 0.005;  // ICP residual gate on top of the IcpConfig acceptance
+};
+
 struct LocalizerConfig {
   int batch_size = 16;    // keypoints described and matched per voting step (Sec. V-C)
   uint64_t seed = 1;      // keypoint order; the same seed gives the same pose bit for bit
@@ -43,7 +56,8 @@ struct LocalizerConfig {
   // Verifications per scan, at most. On the paper scenario the voter's ranking misses the right
   // place in the top 20 for 10 of 130 scans (all keypoints voted), which it then finds at ranks
   // 21-60 (9 scans) and ~100 (1): 20 -> 120 took success from 87.7 % to 95.4 % with no new wrong
-  // pose; only scans that fail take longer (docs/localization.md).
+  // pose; only scans that fail take longer (docs/localization.md). The dense fallback verifies
+  // the same places once more.
   int max_candidates = 120;
   double min_probability = 0.0;          // candidates below this posterior are not verified
   float max_range_m = 40.0f;             // scan range cut around the viewpoint (paper Sec. IV-B)
@@ -54,6 +68,7 @@ struct LocalizerConfig {
   GroupingConfig grouping{.consensus_resolution_m = 4.0f, .inlier_distance_m = 2.0f};
   IcpConfig icp;  // accepted = the eps_ICP test (docs/icp.md)
   MatcherConfig matcher;
+  DenseFallbackConfig dense_fallback;
 };
 
 enum class LocalizeStatus : uint8_t {
@@ -78,8 +93,10 @@ struct LocalizeResult {
   double icp_fitness_m2 = 0;   // PCL-style fitness (the eps_ICP test)
   double icp_inlier_ratio = 0;
   int grouping_inliers = 0;
-  int keypoints = 0, described = 0, batches = 0, candidates_tried = 0;
+  int keypoints = 0, described = 0, batches = 0;
+  int candidates_tried = 0;  // verifications, the dense fallback's included
   bool decided = false;  // the voter stopped before the last keypoint (the first time)
+  bool dense_fallback = false;  // the pose came from the dense fallback (DenseFallbackConfig)
   StageTimesMs time_ms;
 };
 

@@ -82,6 +82,7 @@ void expect_same(const VehicleConfig& a, const VehicleConfig& b) {
   EXPECT_EQ(a.localize.max_candidates, b.localize.max_candidates);
   EXPECT_EQ(a.localize.rotations, b.localize.rotations);
   EXPECT_EQ(a.localize.max_range_m, b.localize.max_range_m);
+  EXPECT_EQ(a.localize.dense_residual_m2, b.localize.dense_residual_m2);
   EXPECT_EQ(a.warmup_scans, b.warmup_scans);
   EXPECT_EQ(a.test_localize_delay_s, b.test_localize_delay_s);
 }
@@ -133,6 +134,7 @@ localize:
   max_candidates: 7
   rotations: 3
   max_range_m: 55.5
+  dense_residual_m2: 0.01
 warmup_scans: 4
 )",
                                              "full.yaml");
@@ -171,6 +173,7 @@ warmup_scans: 4
   EXPECT_EQ(c.localize.max_candidates, 7);
   EXPECT_EQ(c.localize.rotations, 3);
   EXPECT_EQ(c.localize.max_range_m, 55.5);
+  EXPECT_EQ(c.localize.dense_residual_m2, 0.01);
   EXPECT_EQ(c.warmup_scans, 4);
   EXPECT_EQ(c.test_localize_delay_s, 0.0);  // never read from a file
 }
@@ -427,6 +430,8 @@ TEST(VehicleConfigValidate, EachBadValueIsNamed) {
       {"xi nan", [](VehicleConfig& c) { c.localize.xi = nan; }, "localize.xi must be in (0, 1)"},
       {"candidates", [](VehicleConfig& c) { c.localize.max_candidates = 0; },
        "localize.max_candidates must be >= 1, got 0"},
+      {"dense residual", [](VehicleConfig& c) { c.localize.dense_residual_m2 = 0.0; },
+       "localize.dense_residual_m2 must be a finite number > 0 [m^2], got 0"},
       {"rotations 0", [](VehicleConfig& c) { c.localize.rotations = 0; },
        "localize.rotations must be 1..100, got 0"},
       {"rotations 101", [](VehicleConfig& c) { c.localize.rotations = 101; },
@@ -519,6 +524,7 @@ TEST(VehicleYaml, TheDocumentedExampleParsesToTheDefaults) {
                           "max_candidates:",
                           "rotations:",
                           "max_range_m:",
+                          "dense_residual_m2:",
                           "warmup_scans:"}) {
     EXPECT_THAT(text, HasSubstr(key)) << key;
   }

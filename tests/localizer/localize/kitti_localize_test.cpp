@@ -13,6 +13,7 @@
 #include <map>
 #include <sstream>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -298,3 +299,38 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
 }
 
 }  // namespace
+
+// A scan with 6 keypoints (ISS-BR non-max suppression over 12 m instead of 0.8) cannot give the
+// 8 consistent correspondences a cluster needs, in any place. The dense fallback verifies the
+// same places again with SHOT at one scan voxel per metre and finds the pose; without it the scan
+// stays unverified. KITTI's true poses fit at ~0.006 m^2 (HDL-64 noise; the simulated VLP-16's at
+// ~0.001), so the residual gate here is 0.01 (docs/localization.md).
+TEST_F(KittiLocalize, DenseFallbackLocalizesAScanWithTooFewKeypointsForACluster) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  FeatureConfig sparse = f.features;
+  sparse.iss.non_max_radius_m = 12.0f;
+  CountingVoter voter(keypoints_per_place(db_->view()), {});
+  LocalizerConfig config;
+  config.dense_fallback.accept_residual_m2 = 0.01;
+  Localizer dense(db_->view(), sparse, f.intensity, config, voter, pool_->size());
+  const LocalizeResult r = dense.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_LT(r.keypoints, 8);
+  EXPECT_TRUE(r.success) << to_string(r.status);
+  EXPECT_TRUE(r.dense_fallback);
+  EXPECT_EQ(r.place_id, 94u);
+  EXPECT_LE(r.icp_residual_m2, config.dense_fallback.accept_residual_m2);
+  EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
+
+  config.dense_fallback.below_keypoints = 0;
+  Localizer plain(db_->view(), sparse, f.intensity, config, voter, pool_->size());
+  const LocalizeResult s = plain.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_FALSE(s.success);
+  EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
+  EXPECT_FALSE(s.dense_fallback);
+  EXPECT_GT(r.candidates_tried, s.candidates_tried);  // the same places, then again dense
+
+  LocalizerConfig bad;
+  bad.dense_fallback.spacing_m = 0.0f;
+  EXPECT_THROW(Localizer(db_->view(), f.features, f.intensity, bad, voter, pool_->size()),
+               std::invalid_argument);
+}
