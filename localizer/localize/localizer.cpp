@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <utility>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "localizer/features/neighbors.hpp"
 #include "localizer/features/shot.hpp"
