@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -191,33 +192,46 @@ struct Localizer::State {
   // grouping's transform (Sec. IV-F); fills r's pose and ICP fields. True when ICP accepts.
   bool verify(const PlaceScore& candidate, const LocalizerConfig& config,
               platform::WorkerPool& pool, LocalizeResult& r) {
-    ++r.candidates_tried;
     tried.push_back(candidate);
-    int64_t t = platform::monotonic_ns();
     if (!scan_shot_ready) {  // SHOT of every scan keypoint, once per scan, only when needed
+      const int64_t t = platform::monotonic_ns();
       compute_shot(prepared.voxels, prepared.normals, *prepared.search, prepared.keypoints,
                    features.shot, pool, scan_shot);
       keypoint_positions(prepared.voxels, prepared.keypoints, scan_positions);
       scan_shot_ready = true;
+      r.time_ms.verify += ms_since(t);
     }
-    load_place_shot(candidate.place);
-    find_correspondences(scan_shot, place_shot, config.correspondences, pool, correspondences);
-    grouping.run(scan_positions, place_positions, correspondences, group);
-    r.time_ms.verify += ms_since(t);
-    return refine(candidate, config.icp.accept_residual_m2, pool, r);
+    return verify_against(candidate, scan_shot, scan_positions, /*from_place=*/false,
+                          config.icp.accept_residual_m2, config, pool, r);
   }
 
-  // The dense fallback's verification: each place keypoint's nearest dense scan point.
+  // The dense fallback's verification: each place keypoint's nearest dense scan point, and the
+  // fallback's residual gate.
   bool verify_dense(const PlaceScore& candidate, const LocalizerConfig& config,
                     platform::WorkerPool& pool, LocalizeResult& r) {
+    return verify_against(candidate, dense_shot, dense_positions, /*from_place=*/true,
+                          config.dense_fallback.accept_residual_m2, config, pool, r);
+  }
+
+  // Correspondences between the scan's SHOT rows (at scan_points) and the place's, grouping, and
+  // ICP accepted with the residual at most max_residual_m2. from_place: each place row takes its
+  // nearest scan row (else each scan row its nearest place row).
+  bool verify_against(const PlaceScore& candidate, const DescriptorBlock& scan_rows,
+                      std::span<const Eigen::Vector3f> scan_points, bool from_place,
+                      double max_residual_m2, const LocalizerConfig& config,
+                      platform::WorkerPool& pool, LocalizeResult& r) {
     ++r.candidates_tried;
     const int64_t t = platform::monotonic_ns();
     load_place_shot(candidate.place);
-    find_correspondences(place_shot, dense_shot, config.correspondences, pool, correspondences);
-    for (Correspondence& c : correspondences) std::swap(c.query, c.target);  // query = scan row
-    grouping.run(dense_positions, place_positions, correspondences, group);
+    if (from_place) {
+      find_correspondences(place_shot, scan_rows, config.correspondences, pool, correspondences);
+      for (Correspondence& c : correspondences) std::swap(c.query, c.target);  // query = scan row
+    } else {
+      find_correspondences(scan_rows, place_shot, config.correspondences, pool, correspondences);
+    }
+    grouping.run(scan_points, place_positions, correspondences, group);
     r.time_ms.verify += ms_since(t);
-    return refine(candidate, config.dense_fallback.accept_residual_m2, pool, r);
+    return refine(candidate, max_residual_m2, pool, r);
   }
 
   // SHOT of one scan voxel with a normal per cell of spacing_m (the lowest index in the cell),

@@ -298,7 +298,6 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
   EXPECT_EQ(s.batches, 1);
 }
 
-}  // namespace
 
 // A scan with 6 keypoints (ISS-BR non-max suppression over 12 m instead of 0.8) cannot give the
 // 8 consistent correspondences a cluster needs, in any place. The dense fallback verifies the
@@ -334,3 +333,5 @@ TEST_F(KittiLocalize, DenseFallbackLocalizesAScanWithTooFewKeypointsForACluster)
   EXPECT_THROW(Localizer(db_->view(), f.features, f.intensity, bad, voter, pool_->size()),
                std::invalid_argument);
 }
+
+}  // namespace
