@@ -188,7 +188,7 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
   csv << "set,scan,success,status,place_id,probability,translation_error_m,rotation_error_deg,"
          "icp_residual_m2,icp_fitness_m2,keypoints,described,decided,candidates,prepare_ms,"
          "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms,icp_inlier_ratio,grouping_"
-         "inliers,dense_fallback\n";
+         "inliers,dense_fallback,searched\n";
   for (const ScanResult* r : results) {
     const ScanResult& s = *r;
     const auto& m = s.r.time_ms;
@@ -199,7 +199,7 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
         << (s.r.decided ? 1 : 0) << ',' << s.r.candidates_tried << ',' << m.prepare << ','
         << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify << ',' << m.icp << ','
         << m.total << ',' << s.r.icp_inlier_ratio << ',' << s.r.grouping_inliers << ','
-        << (s.r.dense_fallback ? 1 : 0) << '\n';
+        << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << '\n';
   }
   if (!csv) throw std::runtime_error(path.string() + ": cannot write");
 }

@@ -89,6 +89,7 @@ void run(const Options& o) {
     j += ", \"decided\": " + std::string(r.decided ? "true" : "false");
     j += ", \"candidates_tried\": " + std::to_string(r.candidates_tried);
     j += ", \"dense_fallback\": " + std::string(r.dense_fallback ? "true" : "false");
+    j += ", \"searched\": " + std::string(r.searched ? "true" : "false");
     const auto& m = r.time_ms;
     j += ", \"time_ms\": {\"prepare\": " + number(m.prepare) +
          ", \"describe\": " + number(m.describe) + ", \"match\": " + number(m.match) +
@@ -120,7 +121,9 @@ void add_localize_command(CLI::App& app) {
       "goes on; without a decision after every keypoint, the places by vote score; at most 120 "
       "verifications. A scan with fewer than 60 keypoints that fails them all has the same "
       "places verified again with SHOT at one voxel per metre, ICP accepted only below 0.005 m^2 "
-      "(JSON \"dense_fallback\": true). Exit code 0 localized, 1 not, 2 bad input");
+      "(JSON \"dense_fallback\": true), and then a correlative search of its walls and poles over "
+      "yaw and +-12 m around each place's centre, ICP from its best poses under the same gate "
+      "(\"searched\": true too). Exit code 0 localized, 1 not, 2 bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
   cmd->add_option("--model", o->model,
                   "Voting model YAML (ishot fit-model); without it plain vote counting");

@@ -95,6 +95,20 @@ void load_icp_target(const PlaceDbView& db, std::size_t place, Cloud& target, No
   }
 }
 
+// When an ICP result is the answer: its residual at most max_residual_m2 and, with `fitness`,
+// IcpResult::accepted (the eps_ICP fitness test included); without, converged with enough
+// inliers. The dense fallback goes without the fitness test: that counts every scan point beyond
+// the place's coverage (pole 5's true pose: 7.8 m^2 > 7 at a residual of 0.0003 m^2 and 95 %
+// inliers), and the fallback's residual gate is four times the tighter test.
+struct Acceptance {
+  double max_residual_m2;
+  bool fitness;
+};
+
+Acceptance fallback_gate(const LocalizerConfig& config) {
+  return {config.dense_fallback.accept_residual_m2, false};
+}
+
 struct Localizer::State {
   const PlaceDbView& db;
   FeatureConfig features;
@@ -124,6 +138,12 @@ struct Localizer::State {
   std::vector<std::pair<uint64_t, uint32_t>> dense_cells;  // (cell key, voxel index)
   DescriptorBlock dense_shot;
   std::vector<Eigen::Vector3f> dense_positions;
+  CorrelativeSearch search;
+  PointToPlaneIcp probe_icp;
+  Cloud probe_source;  // every k-th scan voxel, at most DenseFallbackConfig::probe_points
+  std::vector<SearchPose> search_poses;
+  Cloud centre_target;  // the place in the frame of its centre pose (the search's frame)
+  Normals centre_normals;
   Cloud target;
   Normals target_normals;
 
@@ -136,7 +156,9 @@ struct Localizer::State {
         vote_db(voting_view(d, i)),
         matcher(c.matcher, workers),
         grouping(c.grouping),
-        icp(c.icp) {}
+        icp(c.icp),
+        search(c.dense_fallback.search),
+        probe_icp(c.dense_fallback.probe) {}
 
   // ISHOT(-C) of prepared.keypoints[order[begin..end)] into batch_block.
   void describe_batch(std::size_t begin, std::size_t end, platform::WorkerPool& pool) {
@@ -202,7 +224,7 @@ struct Localizer::State {
       r.time_ms.verify += ms_since(t);
     }
     return verify_against(candidate, scan_shot, scan_positions, /*from_place=*/false,
-                          config.icp.accept_residual_m2, config, pool, r);
+                          {config.icp.accept_residual_m2, true}, config, pool, r);
   }
 
   // The dense fallback's verification: each place keypoint's nearest dense scan point, and the
@@ -210,7 +232,7 @@ struct Localizer::State {
   bool verify_dense(const PlaceScore& candidate, const LocalizerConfig& config,
                     platform::WorkerPool& pool, LocalizeResult& r) {
     return verify_against(candidate, dense_shot, dense_positions, /*from_place=*/true,
-                          config.dense_fallback.accept_residual_m2, config, pool, r);
+                          fallback_gate(config), config, pool, r);
   }
 
   // Correspondences between the scan's SHOT rows (at scan_points) and the place's, grouping, and
@@ -218,7 +240,7 @@ struct Localizer::State {
   // nearest scan row (else each scan row its nearest place row).
   bool verify_against(const PlaceScore& candidate, const DescriptorBlock& scan_rows,
                       std::span<const Eigen::Vector3f> scan_points, bool from_place,
-                      double max_residual_m2, const LocalizerConfig& config,
+                      const Acceptance& gate, const LocalizerConfig& config,
                       platform::WorkerPool& pool, LocalizeResult& r) {
     ++r.candidates_tried;
     const int64_t t = platform::monotonic_ns();
@@ -231,7 +253,7 @@ struct Localizer::State {
     }
     grouping.run(scan_points, place_positions, correspondences, group);
     r.time_ms.verify += ms_since(t);
-    return refine(candidate, max_residual_m2, pool, r);
+    return refine(candidate, gate, pool, r);
   }
 
   // SHOT of one scan voxel with a normal per cell of spacing_m (the lowest index in the cell),
@@ -272,29 +294,114 @@ struct Localizer::State {
     }
   }
 
-  // ICP from the grouping's transform, when it found one; accepted also needs the residual at
-  // most max_residual_m2.
-  bool refine(const PlaceScore& candidate, double max_residual_m2, platform::WorkerPool& pool,
+  // ICP from the grouping's transform, when it found one, accepted by `gate`.
+  bool refine(const PlaceScore& candidate, const Acceptance& gate, platform::WorkerPool& pool,
               LocalizeResult& r) {
     if (!group.found()) return false;
-    const std::size_t p = candidate.place;
     const int64_t t = platform::monotonic_ns();
-    load_target(p);
+    load_target(candidate.place);
     const NeighborSearch target_search(target);
-    const IcpResult icp_result = icp.align(prepared.voxels, target, target_normals, target_search,
-                                           group.T_target_source, pool);
     r.time_ms.icp += ms_since(t);
     r.grouping_inliers = static_cast<int>(group.inliers.size());
+    return align(candidate, group.T_target_source, target_search, gate, pool, r);
+  }
+
+  // ICP of the scan voxels against the loaded target from `initial`; the answer when `gate`
+  // accepts it.
+  bool align(const PlaceScore& candidate, const Eigen::Isometry3d& initial,
+             const NeighborSearch& target_search, const Acceptance& gate,
+             platform::WorkerPool& pool, LocalizeResult& r) {
+    const int64_t t = platform::monotonic_ns();
+    const IcpResult icp_result =
+        icp.align(prepared.voxels, target, target_normals, target_search, initial, pool);
+    r.time_ms.icp += ms_since(t);
     r.icp_residual_m2 = icp_result.residual_m2;
     r.icp_fitness_m2 = icp_result.fitness_m2;
     r.icp_inlier_ratio = icp_result.inlier_ratio;
-    if (!icp_result.accepted || icp_result.residual_m2 > max_residual_m2) return false;
+    const bool accepted =
+        gate.fitness ? icp_result.accepted
+                     : icp_result.converged &&
+                           icp_result.inlier_ratio >= icp.config().accept_inlier_ratio;
+    if (!accepted || icp_result.residual_m2 > gate.max_residual_m2) return false;
     r.success = true;
     r.status = LocalizeStatus::kLocalized;
     r.T_map_base = icp_result.T_target_source;
-    r.place_id = db.place_id[p];
+    r.place_id = db.place_id[candidate.place];
     r.probability = candidate.probability;
     return true;
+  }
+
+  // The dense fallback's last step: the correlative search of the scan's vertical structure
+  // around the place's centre, ICP from each of its poses. The search runs in the frame of the
+  // place's centre pose (the mapping vehicle's base there: z up whatever the world frame is,
+  // e.g. KITTI's camera frame), so its poses are level at the centre's height.
+  bool search_place(const PlaceScore& candidate, const LocalizerConfig& config,
+                    platform::WorkerPool& pool, LocalizeResult& r) {
+    const DenseFallbackConfig& dense = config.dense_fallback;
+    const Acceptance gate = fallback_gate(config);
+    ++r.candidates_tried;
+    const int64_t t = platform::monotonic_ns();
+    load_target(candidate.place);
+    const std::span<const double> pose = db.place_pose.subspan(12 * candidate.place, 12);
+    Eigen::Isometry3d T_world_centre = Eigen::Isometry3d::Identity();
+    for (int row = 0; row < 3; ++row) {
+      for (int col = 0; col < 4; ++col) T_world_centre.matrix()(row, col) = pose[4 * row + col];
+    }
+    to_frame(T_world_centre.inverse(), target, target_normals, centre_target, centre_normals);
+    search.run(prepared.voxels, prepared.normals, centre_target, centre_normals, {0.0, 0.0},
+               search_poses);
+    r.time_ms.verify += ms_since(t);
+    if (search_poses.empty()) return false;
+    const int64_t t_icp = platform::monotonic_ns();
+    const NeighborSearch target_search(target);
+    r.time_ms.icp += ms_since(t_icp);
+    r.grouping_inliers = 0;
+    for (const SearchPose& p : search_poses) {
+      Eigen::Isometry3d T_centre_base = Eigen::Isometry3d::Identity();
+      T_centre_base.linear() =
+          Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      T_centre_base.translation() = Eigen::Vector3d(p.x_m, p.y_m, 0.0);
+      // A short, sparse ICP first: most starts are wrong, and it tells them apart cheaply (on
+      // gator 53, 1 of 161 probes was below 0.01 m^2: the true pose's).
+      const int64_t t_probe = platform::monotonic_ns();
+      const IcpResult probe = probe_icp.align(probe_source, target, target_normals, target_search,
+                                              T_world_centre * T_centre_base, pool);
+      r.time_ms.icp += ms_since(t_probe);
+      if (probe.correspondences == 0 || probe.residual_m2 > dense.probe_residual_m2) continue;
+      if (align(candidate, probe.T_target_source, target_search, gate, pool, r)) return true;
+    }
+    return false;
+  }
+
+  // `cloud` and `normals` moved by T into out / out_normals (invalid normals stay invalid).
+  static void to_frame(const Eigen::Isometry3d& T, const Cloud& cloud, const Normals& normals,
+                       Cloud& out, Normals& out_normals) {
+    const Eigen::Matrix3f R = T.linear().cast<float>();
+    const Eigen::Vector3f t = T.translation().cast<float>();
+    out.resize(cloud.size());
+    out_normals.resize(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const Eigen::Vector3f p = R * cloud.point(i) + t;
+      const Eigen::Vector3f n = R * Eigen::Vector3f(normals.nx[i], normals.ny[i], normals.nz[i]);
+      out.x[i] = p.x();
+      out.y[i] = p.y();
+      out.z[i] = p.z();
+      out.intensity[i] = cloud.intensity[i];
+      out_normals.nx[i] = n.x();
+      out_normals.ny[i] = n.y();
+      out_normals.nz[i] = n.z();
+      out_normals.curvature[i] = normals.curvature[i];
+      out_normals.valid[i] = normals.valid[i];
+    }
+  }
+
+  void subsample_probe_source(std::size_t max_points) {
+    const Cloud& v = prepared.voxels;
+    const std::size_t stride = std::max<std::size_t>(1, (v.size() + max_points - 1) / max_points);
+    probe_source.clear();
+    for (std::size_t i = 0; i < v.size(); i += stride) {
+      probe_source.push_back(v.x[i], v.y[i], v.z[i], v.intensity[i]);
+    }
   }
 
   // The place's stored voxels and normals into target / target_normals (the ICP target).
@@ -328,6 +435,15 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
   }
   if (!(dense.accept_residual_m2 > 0.0)) {
     throw std::invalid_argument("LocalizerConfig.dense_fallback.accept_residual_m2 must be > 0");
+  }
+  if (dense.search_places < 0) {
+    throw std::invalid_argument("LocalizerConfig.dense_fallback.search_places must be >= 0");
+  }
+  if (dense.probe_points < 1) {
+    throw std::invalid_argument("LocalizerConfig.dense_fallback.probe_points must be >= 1");
+  }
+  if (!(dense.probe_residual_m2 > 0.0)) {
+    throw std::invalid_argument("LocalizerConfig.dense_fallback.probe_residual_m2 must be > 0");
   }
   FeatureConfig f = features;
   f.max_range_m = config_.max_range_m;
@@ -411,6 +527,12 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
         r.dense_fallback = true;
         break;
       }
+    }
+    const std::size_t searches =
+        std::min(s.tried.size(), static_cast<std::size_t>(std::max(dense.search_places, 0)));
+    if (searches > 0) s.subsample_probe_source(static_cast<std::size_t>(dense.probe_points));
+    for (std::size_t i = 0; i < searches && !r.success; ++i) {
+      if (s.search_place(s.tried[i], config_, pool, r)) r.dense_fallback = r.searched = true;
     }
   }
   r.time_ms.total = ms_since(t_start);

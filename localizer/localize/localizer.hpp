@@ -11,7 +11,8 @@
 //     is rejected in the voter (posterior 0, the rest renormalised) and voting goes on: another
 //     place above xi is verified next, else the remaining keypoints are voted. With every
 //     keypoint used and no decision, the places are verified by vote score. At most
-//     max_candidates verifications per scan.
+//     max_candidates verifications per scan. A keypoint-poor scan that fails gets the dense
+//     fallback (DenseFallbackConfig).
 // Frames: the scan is in its base frame; T_map_base maps it into the map (world) frame.
 // The database view and the voter must outlive the Localizer. Thread-safety: one localize() at
 // a time. Allocation: the scratch (prepared scan, batch blocks, matches, correspondences, the
@@ -31,6 +32,7 @@
 #include "localizer/match/matcher.hpp"
 #include "localizer/place_db/place_db.hpp"
 #include "localizer/verify/consistency_grouping.hpp"
+#include "localizer/verify/correlative_search.hpp"
 #include "localizer/verify/correspondences.hpp"
 #include "platform/worker_pool.hpp"
 
@@ -43,10 +45,20 @@ namespace ishot::localizer {
 // keypoint's nearest scan descriptor is its correspondence), and ICP is accepted only with the
 // stricter residual: these scenes constrain a pose weakly, and look-alike wall-and-terrain
 // places fit at ~0.01 m^2 where the true pose fits at ~0.001 (docs/localization.md).
+// Still failing, the first search_places of those places get a correlative search of the scan's
+// vertical structure around their centre (localizer/verify/correlative_search.hpp): from each
+// of its poses a probe ICP on probe_points scan voxels, and the full ICP from the probes whose
+// residual is at most probe_residual_m2, accepted as above. The fallback's acceptance has no
+// fitness test (localizer.cpp: Acceptance).
 struct DenseFallbackConfig {
   int below_keypoints = 60;           // scans with fewer keypoints get it (0 = never)
   float spacing_m = 1.0f;             // one scan voxel (with a normal) per cell of this size
-  double accept_residual_m2 = 0.005;  // ICP residual gate on top of the IcpConfig acceptance
+  double accept_residual_m2 = 0.005;  // ICP residual gate on top of converged + inlier ratio
+  int search_places = 120;            // places searched, in verification order (0 = no search)
+  CorrelativeSearchConfig search;     // its poses: 4 per place within +-12 m of the centre
+  IcpConfig probe{.max_iterations = 12};  // only the pose and residual of a probe are used
+  int probe_points = 1000;                // every k-th scan voxel, at most this many
+  double probe_residual_m2 = 0.015;       // probes above this are dropped
 };
 
 struct LocalizerConfig {
@@ -97,6 +109,7 @@ struct LocalizeResult {
   int candidates_tried = 0;  // verifications, the dense fallback's included
   bool decided = false;  // the voter stopped before the last keypoint (the first time)
   bool dense_fallback = false;  // the pose came from the dense fallback (DenseFallbackConfig)
+  bool searched = false;        // ... from its correlative search (dense_fallback is true too)
   StageTimesMs time_ms;
 };
 

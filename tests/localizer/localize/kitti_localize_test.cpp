@@ -107,6 +107,17 @@ class KittiLocalize : public ::testing::Test {
     return read_kitti_bin(ishot::test::shared_data_root() / name);
   }
 
+  // Query 95 localized with 6 keypoints (ISS-BR non-max suppression over 12 m instead of 0.8),
+  // the plain counting voter and `config`.
+  static LocalizeResult localize_keypoint_poor(const LocalizerConfig& config) {
+    const DbFeatures f = feature_config_from_db(db_->view());
+    FeatureConfig sparse = f.features;
+    sparse.iss.non_max_radius_m = 12.0f;
+    CountingVoter voter(keypoints_per_place(db_->view()), {});
+    Localizer localizer(db_->view(), sparse, f.intensity, config, voter, pool_->size());
+    return localizer.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  }
+
   static std::map<int, Eigen::Isometry3d>* poses_;
   static WorkerPool* pool_;
   static fs::path* db_path_;
@@ -305,33 +316,63 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
 // stays unverified. KITTI's true poses fit at ~0.006 m^2 (HDL-64 noise; the simulated VLP-16's at
 // ~0.001), so the residual gate here is 0.01 (docs/localization.md).
 TEST_F(KittiLocalize, DenseFallbackLocalizesAScanWithTooFewKeypointsForACluster) {
-  const DbFeatures f = feature_config_from_db(db_->view());
-  FeatureConfig sparse = f.features;
-  sparse.iss.non_max_radius_m = 12.0f;
-  CountingVoter voter(keypoints_per_place(db_->view()), {});
   LocalizerConfig config;
   config.dense_fallback.accept_residual_m2 = 0.01;
-  Localizer dense(db_->view(), sparse, f.intensity, config, voter, pool_->size());
-  const LocalizeResult r = dense.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  const LocalizeResult r = localize_keypoint_poor(config);
   EXPECT_LT(r.keypoints, 8);
   EXPECT_TRUE(r.success) << to_string(r.status);
   EXPECT_TRUE(r.dense_fallback);
+  EXPECT_FALSE(r.searched);  // the dense correspondences found it
   EXPECT_EQ(r.place_id, 94u);
   EXPECT_LE(r.icp_residual_m2, config.dense_fallback.accept_residual_m2);
   EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 
   config.dense_fallback.below_keypoints = 0;
-  Localizer plain(db_->view(), sparse, f.intensity, config, voter, pool_->size());
-  const LocalizeResult s = plain.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  const LocalizeResult s = localize_keypoint_poor(config);
   EXPECT_FALSE(s.success);
   EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
   EXPECT_FALSE(s.dense_fallback);
   EXPECT_GT(r.candidates_tried, s.candidates_tried);  // the same places, then again dense
 
-  LocalizerConfig bad;
-  bad.dense_fallback.spacing_m = 0.0f;
-  EXPECT_THROW(Localizer(db_->view(), f.features, f.intensity, bad, voter, pool_->size()),
-               std::invalid_argument);
+  const DbFeatures f = feature_config_from_db(db_->view());
+  CountingVoter voter(keypoints_per_place(db_->view()), {});
+  for (auto edit : {+[](DenseFallbackConfig& d) { d.spacing_m = 0.0f; },
+                    +[](DenseFallbackConfig& d) { d.search_places = -1; },
+                    +[](DenseFallbackConfig& d) { d.probe_points = 0; },
+                    +[](DenseFallbackConfig& d) { d.probe_residual_m2 = 0.0; },
+                    +[](DenseFallbackConfig& d) { d.search.cell_m = -0.5f; },
+                    +[](DenseFallbackConfig& d) { d.probe.max_iterations = 0; }}) {
+    LocalizerConfig bad;
+    edit(bad.dense_fallback);
+    EXPECT_THROW(Localizer(db_->view(), f.features, f.intensity, bad, voter, pool_->size()),
+                 std::invalid_argument);
+  }
+}
+
+// The same keypoint-poor scan when the dense correspondences fail too (one dense descriptor per
+// 1 km cell: no cluster anywhere): the correlative search around the places' centres gives ICP
+// its start, and the pose is found without any descriptor correspondence. Without the search
+// (search_places = 0) the scan stays unverified.
+TEST_F(KittiLocalize, CorrelativeSearchLocalizesAScanWithoutConsistentCorrespondences) {
+  LocalizerConfig config;
+  config.dense_fallback.accept_residual_m2 = 0.01;  // KITTI's fits, as above
+  config.dense_fallback.spacing_m = 1000.0f;
+  const LocalizeResult r = localize_keypoint_poor(config);
+  EXPECT_LT(r.keypoints, 8);
+  EXPECT_TRUE(r.success) << to_string(r.status);
+  EXPECT_TRUE(r.dense_fallback);
+  EXPECT_TRUE(r.searched);
+  EXPECT_EQ(r.grouping_inliers, 0);
+  EXPECT_LE(r.icp_residual_m2, config.dense_fallback.accept_residual_m2);
+  EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
+  EXPECT_LT(Eigen::AngleAxisd(r.T_map_base.linear().transpose() * poses_->at(95).linear()).angle(),
+            0.01);
+
+  config.dense_fallback.search_places = 0;
+  const LocalizeResult s = localize_keypoint_poor(config);
+  EXPECT_FALSE(s.success);
+  EXPECT_FALSE(s.searched);
+  EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
 }
 
 }  // namespace

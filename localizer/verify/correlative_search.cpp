@@ -1,0 +1,169 @@
+#include "localizer/verify/correlative_search.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace ishot::localizer {
+
+namespace {
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("CorrelativeSearchConfig: " + what);
+}
+
+constexpr float kMaxRangeCells = 1000.0f;  // 2000^2 cells at most: 4 MB
+
+bool finite_positive(float v) { return std::isfinite(v) && v > 0.0f; }
+
+bool is_structure(const Normals& n, std::size_t i, float max_abs_nz) {
+  return n.valid[i] != 0 && std::abs(n.nz[i]) < max_abs_nz;
+}
+
+}  // namespace
+
+CorrelativeSearch::CorrelativeSearch(const CorrelativeSearchConfig& config) : config_(config) {
+  const CorrelativeSearchConfig& c = config_;
+  require(finite_positive(c.cell_m), "cell_m must be finite and > 0");
+  require(std::isfinite(c.window_m) && c.window_m >= 0.0f, "window_m must be finite and >= 0");
+  require(c.window_m / c.cell_m <= 100.0f, "window_m / cell_m must be <= 100");
+  require(finite_positive(c.yaw_step_deg) && c.yaw_step_deg <= 180.0f,
+          "yaw_step_deg must be in (0, 180]");
+  require(c.max_abs_normal_z > 0.0f && c.max_abs_normal_z <= 1.0f,
+          "max_abs_normal_z must be in (0, 1]");
+  require(c.max_scan_points >= 1, "max_scan_points must be >= 1");
+  require(c.min_scan_points >= 1 && c.min_scan_points <= c.max_scan_points,
+          "min_scan_points must be in [1, max_scan_points]");
+  require(c.hypotheses >= 1, "hypotheses must be >= 1");
+  require(std::isfinite(c.distinct_yaw_deg) && c.distinct_yaw_deg >= 0.0f,
+          "distinct_yaw_deg must be >= 0");
+  require(std::isfinite(c.distinct_m) && c.distinct_m >= 0.0f, "distinct_m must be >= 0");
+}
+
+void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, const Cloud& place,
+                            const Normals& place_normals, const Eigen::Vector2d& centre_m,
+                            std::vector<SearchPose>& out) {
+  if (scan_normals.size() != scan.size() || scan_normals.valid.size() != scan.size() ||
+      place_normals.size() != place.size() || place_normals.valid.size() != place.size()) {
+    throw std::invalid_argument("CorrelativeSearch::run: normals do not match their clouds");
+  }
+  out.clear();
+  const CorrelativeSearchConfig& c = config_;
+  const float max_nz = c.max_abs_normal_z;
+
+  // The scan's structure points, every k-th of them. Beyond kMaxRangeCells the grid would be
+  // too large: such points are not used.
+  const float max_range = kMaxRangeCells * c.cell_m;
+  std::size_t structure = 0;
+  const auto usable = [&](std::size_t i) {
+    const float x = scan.x[i], y = scan.y[i];
+    return is_structure(scan_normals, i, max_nz) && std::isfinite(x) && std::isfinite(y) &&
+           x * x + y * y <= max_range * max_range;
+  };
+  for (std::size_t i = 0; i < scan.size(); ++i) structure += usable(i) ? 1 : 0;
+  if (structure < static_cast<std::size_t>(c.min_scan_points)) return;
+  const std::size_t stride =
+      (structure + static_cast<std::size_t>(c.max_scan_points) - 1) /
+      static_cast<std::size_t>(c.max_scan_points);
+  points_.clear();
+  double range = 0.0;
+  for (std::size_t i = 0, k = 0; i < scan.size(); ++i) {
+    if (!usable(i) || k++ % stride != 0) continue;
+    points_.emplace_back(scan.x[i], scan.y[i]);
+    range = std::max(range, static_cast<double>(points_.back().norm()));
+  }
+
+  // The place's grid: centre +- (window + range + 2 cells), so every moved scan point falls
+  // inside it (no bounds test in the inner loop). 2 = occupied, 1 = next to an occupied cell.
+  const int K = static_cast<int>(std::floor(c.window_m / c.cell_m));
+  const double half = static_cast<double>(c.window_m) + range + 2.0 * c.cell_m;
+  const int n = static_cast<int>(std::ceil(2.0 * half / c.cell_m)) + 1;
+  const double ox = centre_m.x() - half, oy = centre_m.y() - half;
+  const std::size_t cells = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+  occupied_.assign(cells, 0);
+  bool any = false;
+  for (std::size_t i = 0; i < place.size(); ++i) {
+    if (!is_structure(place_normals, i, max_nz)) continue;
+    const double gx = std::floor((place.x[i] - ox) / c.cell_m);
+    const double gy = std::floor((place.y[i] - oy) / c.cell_m);
+    if (!(gx >= 0 && gy >= 0 && gx < n && gy < n)) continue;  // also NaN
+    occupied_[static_cast<std::size_t>(gy) * n + static_cast<std::size_t>(gx)] = 1;
+    any = true;
+  }
+  if (!any) return;
+  grid_.assign(cells, 0);
+  for (int y = 1; y + 1 < n; ++y) {
+    for (int x = 1; x + 1 < n; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * n + x;
+      if (occupied_[i] != 0) {
+        grid_[i] = 2;
+        continue;
+      }
+      uint8_t near = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) near |= occupied_[i + dy * n + dx];
+      }
+      grid_[i] = near;
+    }
+  }
+
+  // Every yaw: each point's cell at the centre, then all (2K + 1)^2 translations at once, a
+  // contiguous run of the grid per point and row (vectorises).
+  const int w = 2 * K + 1;
+  const int yaws = static_cast<int>(std::ceil(360.0 / c.yaw_step_deg - 1e-9));
+  const double step_rad = c.yaw_step_deg * std::numbers::pi / 180.0;
+  scores_.resize(static_cast<std::size_t>(w) * w);
+  cells_.resize(points_.size());
+  best_.clear();
+  for (int k = 0; k < yaws; ++k) {
+    const double co = std::cos(k * step_rad), si = std::sin(k * step_rad);
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+      const double u = co * points_[i].x() - si * points_[i].y() + centre_m.x() - ox;
+      const double v = si * points_[i].x() + co * points_[i].y() + centre_m.y() - oy;
+      cells_[i] = static_cast<int32_t>(std::floor(v / c.cell_m)) * n +
+                  static_cast<int32_t>(std::floor(u / c.cell_m));
+    }
+    std::fill(scores_.begin(), scores_.end(), 0u);
+    for (const int32_t base : cells_) {
+      for (int ky = -K; ky <= K; ++ky) {
+        const uint8_t* row = grid_.data() + base + ky * n - K;
+        uint32_t* acc = scores_.data() + static_cast<std::size_t>(ky + K) * w;
+        for (int kx = 0; kx < w; ++kx) acc[kx] += row[kx];
+      }
+    }
+    // This yaw's best translations, each one's neighbourhood (distinct_m) cleared before the next
+    // is taken: a wall scores a ridge along itself, and its peaks are different ICP starts.
+    const int clear = static_cast<int>(std::ceil(c.distinct_m / c.cell_m));
+    for (int h = 0; h < c.hypotheses; ++h) {
+      const auto top = std::max_element(scores_.begin(), scores_.end());  // first of a tie
+      if (*top == 0) break;
+      const int at = static_cast<int>(top - scores_.begin());
+      const int px = at % w, py = at / w;
+      best_.push_back({*top, k, px - K, py - K});
+      for (int y = std::max(0, py - clear); y <= std::min(w - 1, py + clear); ++y) {
+        for (int x = std::max(0, px - clear); x <= std::min(w - 1, px + clear); ++x) {
+          scores_[static_cast<std::size_t>(y) * w + x] = 0;
+        }
+      }
+    }
+  }
+
+  // The best yaws, each distinct from the ones taken before it.
+  std::stable_sort(best_.begin(), best_.end(),
+                   [](const YawBest& a, const YawBest& b) { return a.score > b.score; });
+  const double distinct_yaw = c.distinct_yaw_deg * std::numbers::pi / 180.0;
+  for (const YawBest& b : best_) {
+    if (b.score == 0 || out.size() >= static_cast<std::size_t>(c.hypotheses)) break;
+    SearchPose p{centre_m.x() + b.kx * static_cast<double>(c.cell_m),
+                 centre_m.y() + b.ky * static_cast<double>(c.cell_m), b.yaw * step_rad, b.score};
+    const bool distinct = std::all_of(out.begin(), out.end(), [&](const SearchPose& q) {
+      const double dyaw = std::abs(std::remainder(p.yaw_rad - q.yaw_rad, 2 * std::numbers::pi));
+      return dyaw >= distinct_yaw || std::hypot(p.x_m - q.x_m, p.y_m - q.y_m) >= c.distinct_m;
+    });
+    if (distinct) out.push_back(p);
+  }
+}
+
+}  // namespace ishot::localizer

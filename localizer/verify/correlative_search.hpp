@@ -1,0 +1,70 @@
+#pragma once
+// Correlative 2D search (Olson, "Real-time correlative scan matching", ICRA 2009) of a scan's
+// vertical structure over one place's: every yaw step times every translation step in a window
+// around a given centre, each pose scored by the sum of a smoothed occupancy grid of the place
+// at the moved scan points. It is for scans whose SHOT correspondences give the right place no
+// consistent cluster (a few dozen keypoints beside a long wall): its best poses are only ICP
+// starting points, ICP and its residual gate decide (docs/localization.md).
+//
+// Vertical structure = voxels whose normal is within max_abs_normal_z of horizontal (walls,
+// trunks, poles, vehicles); the ground is left out, it scores every pose alike. The scan is taken
+// as level (roll = pitch = 0): a few degrees of tilt move its points by a fraction of a cell.
+// Frames: scan points and normals in the base frame (z up), place points and normals in the
+// world frame; the poses are T_world_base's x, y [m] and yaw [rad].
+// Work: yaws x (2 window / cell + 1)^2 x max_scan_points byte additions (180 x 625 x 256 = 29 M
+// by default); the grid covers the window plus the farthest scan point. Allocation: the grid and scratch grow to the largest search seen, then are
+// reused. Deterministic: integer scores, ties to the lower yaw and translation.
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "localizer/features/cloud.hpp"
+
+namespace ishot::localizer {
+
+struct CorrelativeSearchConfig {
+  float cell_m = 0.5f;            // grid cell and translation step
+  float window_m = 12.0f;         // translations within +-window_m of the centre, per axis
+  float yaw_step_deg = 3.0f;      // yaws 0, step, ... < 360
+  float max_abs_normal_z = 0.5f;  // |n_z| below this = vertical structure (60 deg from up)
+  int max_scan_points = 160;      // structure points used, evenly by index (every k-th)
+  int min_scan_points = 20;       // fewer structure points: no pose (nothing to correlate)
+  int hypotheses = 4;             // best distinct poses returned
+  float distinct_yaw_deg = 10.0f;  // a hypothesis differs from a better one by this yaw ...
+  float distinct_m = 2.0f;         // ... or this translation
+};
+
+struct SearchPose {
+  double x_m = 0, y_m = 0, yaw_rad = 0;
+  uint32_t score = 0;  // sum of grid values (2 = occupied cell, 1 = next to one) at the points
+};
+
+class CorrelativeSearch {
+ public:
+  explicit CorrelativeSearch(const CorrelativeSearchConfig& config = {});  // throws on bad field
+
+  // Up to config.hypotheses poses into `out`, best first; none when the scan has fewer than
+  // min_scan_points structure points or the place none. Throws std::invalid_argument when the
+  // normals do not match their clouds.
+  void run(const Cloud& scan, const Normals& scan_normals, const Cloud& place,
+           const Normals& place_normals, const Eigen::Vector2d& centre_m,
+           std::vector<SearchPose>& out);
+
+  [[nodiscard]] const CorrelativeSearchConfig& config() const noexcept { return config_; }
+
+ private:
+  struct YawBest {
+    uint32_t score;
+    int yaw, kx, ky;
+  };
+  CorrelativeSearchConfig config_;
+  std::vector<Eigen::Vector2f> points_;  // the scan's structure points used (base frame)
+  std::vector<uint8_t> grid_;            // the place's smoothed occupancy, row-major
+  std::vector<uint8_t> occupied_;
+  std::vector<uint32_t> scores_;  // one yaw's scores, (2K + 1)^2 translations
+  std::vector<int32_t> cells_;    // one yaw's base cell index per point
+  std::vector<YawBest> best_;     // per yaw
+};
+
+}  // namespace ishot::localizer
