@@ -14,7 +14,7 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("CorrelativeSearchConfig: " + what);
 }
 
-constexpr float kMaxRangeCells = 1000.0f;  // 2000^2 cells at most: 4 MB
+constexpr float kMaxRangeCells = 1000.0f;  // the grid: ~2,200^2 cells (5 MB) at most
 
 bool finite_positive(float v) { return std::isfinite(v) && v > 0.0f; }
 

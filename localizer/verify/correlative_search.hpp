@@ -9,11 +9,16 @@
 // Vertical structure = voxels whose normal is within max_abs_normal_z of horizontal (walls,
 // trunks, poles, vehicles); the ground is left out, it scores every pose alike. The scan is taken
 // as level (roll = pitch = 0): a few degrees of tilt move its points by a fraction of a cell.
-// Frames: scan points and normals in the base frame (z up), place points and normals in the
-// world frame; the poses are T_world_base's x, y [m] and yaw [rad].
-// Work: yaws x (2 window / cell + 1)^2 x max_scan_points byte additions (180 x 625 x 256 = 29 M
-// by default); the grid covers the window plus the farthest scan point. Allocation: the grid and scratch grow to the largest search seen, then are
-// reused. Deterministic: integer scores, ties to the lower yaw and translation.
+// Per yaw, the best `hypotheses` translations are kept, each one's distinct_m neighbourhood
+// cleared before the next (a wall scores a ridge along itself); of all of those, the best that
+// differ from the ones taken before by distinct_yaw_deg or distinct_m are returned.
+// Frames: scan points and normals in the base frame (z up); place points and normals in a frame
+// with z up too (the caller's: the localizer uses the place's centre pose); the poses are x, y
+// [m] and yaw [rad] of the base in that frame.
+// Work: yaws x (2 window / cell + 1)^2 x max_scan_points byte additions (120 x 2,401 x 160 = 46 M
+// by default); the grid covers the window plus the farthest scan point used. Allocation: the
+// grid and scratch grow to the largest search seen, then are reused. Deterministic: integer
+// scores, ties to the lower yaw and translation.
 #include <cstdint>
 #include <vector>
 
