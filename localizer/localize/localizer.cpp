@@ -236,7 +236,7 @@ struct Localizer::State {
   }
 
   // Correspondences between the scan's SHOT rows (at scan_points) and the place's, grouping, and
-  // ICP accepted with the residual at most max_residual_m2. from_place: each place row takes its
+  // ICP accepted by `gate`. from_place: each place row takes its
   // nearest scan row (else each scan row its nearest place row).
   bool verify_against(const PlaceScore& candidate, const DescriptorBlock& scan_rows,
                       std::span<const Eigen::Vector3f> scan_points, bool from_place,
@@ -342,11 +342,7 @@ struct Localizer::State {
     ++r.candidates_tried;
     const int64_t t = platform::monotonic_ns();
     load_target(candidate.place);
-    const std::span<const double> pose = db.place_pose.subspan(12 * candidate.place, 12);
-    Eigen::Isometry3d T_world_centre = Eigen::Isometry3d::Identity();
-    for (int row = 0; row < 3; ++row) {
-      for (int col = 0; col < 4; ++col) T_world_centre.matrix()(row, col) = pose[4 * row + col];
-    }
+    const Eigen::Isometry3d T_world_centre = db.T_world_base(candidate.place);
     to_frame(T_world_centre.inverse(), target, target_normals, centre_target, centre_normals);
     search.run(prepared.voxels, prepared.normals, centre_target, centre_normals, {0.0, 0.0},
                search_poses);
@@ -529,7 +525,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
       }
     }
     const std::size_t searches =
-        std::min(s.tried.size(), static_cast<std::size_t>(std::max(dense.search_places, 0)));
+        std::min(s.tried.size(), static_cast<std::size_t>(dense.search_places));  // >= 0
     if (searches > 0) s.subsample_probe_source(static_cast<std::size_t>(dense.probe_points));
     for (std::size_t i = 0; i < searches && !r.success; ++i) {
       if (s.search_place(s.tried[i], config_, pool, r)) r.dense_fallback = r.searched = true;

@@ -150,7 +150,7 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
     }
   }
 
-  // The best yaws, each distinct from the ones taken before it.
+  // The best of those, each distinct from the ones taken before it.
   std::stable_sort(best_.begin(), best_.end(),
                    [](const YawBest& a, const YawBest& b) { return a.score > b.score; });
   const double distinct_yaw = c.distinct_yaw_deg * std::numbers::pi / 180.0;

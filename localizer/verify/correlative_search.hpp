@@ -69,7 +69,7 @@ class CorrelativeSearch {
   std::vector<uint8_t> occupied_;
   std::vector<uint32_t> scores_;  // one yaw's scores, (2K + 1)^2 translations
   std::vector<int32_t> cells_;    // one yaw's base cell index per point
-  std::vector<YawBest> best_;     // per yaw
+  std::vector<YawBest> best_;     // up to `hypotheses` per yaw
 };
 
 }  // namespace ishot::localizer
