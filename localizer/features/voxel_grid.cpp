@@ -4,9 +4,13 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace ishot::localizer {
 namespace {
@@ -58,64 +62,56 @@ void radix_sort(std::vector<uint64_t>& keys, std::vector<uint32_t>& order,
   }
 }
 
-// The leaves met so far: coordinates, sums and point counts in arrays of the scratch, found by an
-// open-addressing hash table of leaf numbers (linear probing, at most half full).
+// The leaves met so far, one cache line each (sums, coordinates and count together), found by an
+// open-addressing hash table (linear probing, at most half full) whose slots hold a leaf's number
+// and the high 32 bits of its hash: a probe reads a leaf's line only when those bits match, so a
+// new leaf (half of all finds on a scan) is inserted without touching any other leaf.
 class LeafTable {
  public:
-  static constexpr uint32_t kNone = 0xffffffffu;
-
   LeafTable(VoxelGridScratch& scratch, std::size_t expected_leaves)
-      : ijk_(scratch.leaf_ijk),
-        sums_(scratch.leaf_sums),
-        points_(scratch.leaf_points),
-        table_(scratch.table) {
-    ijk_.clear();
-    sums_.clear();
-    points_.clear();
-    table_.assign(std::bit_ceil(2 * expected_leaves), kNone);
+      : leaves_(scratch.leaves), table_(scratch.table) {
+    leaves_.clear();
+    table_.assign(std::bit_ceil(2 * expected_leaves), kEmpty);
   }
 
-  [[nodiscard]] std::size_t size() const noexcept { return points_.size(); }
-  [[nodiscard]] int64_t coordinate(std::size_t leaf, int axis) const noexcept {
-    return ijk_[3 * leaf + static_cast<std::size_t>(axis)];
-  }
-  [[nodiscard]] const double* sums(std::size_t leaf) const noexcept { return &sums_[4 * leaf]; }
-  [[nodiscard]] uint32_t count(std::size_t leaf) const noexcept { return points_[leaf]; }
-  [[nodiscard]] bool is(uint32_t leaf, int64_t i, int64_t j, int64_t k) const noexcept {
-    const int64_t* c = &ijk_[3 * static_cast<std::size_t>(leaf)];
-    return c[0] == i && c[1] == j && c[2] == k;
-  }
+  [[nodiscard]] std::size_t size() const noexcept { return leaves_.size(); }
+  [[nodiscard]] const VoxelLeaf& leaf(std::size_t l) const noexcept { return leaves_[l]; }
+  // The bounding box of the leaves' coordinates (when size() > 0).
+  [[nodiscard]] int64_t low(int axis) const noexcept { return lo_[axis]; }
+  [[nodiscard]] int64_t high(int axis) const noexcept { return hi_[axis]; }
 
-  void add(uint32_t leaf, float x, float y, float z, float intensity) noexcept {
-    double* sum = &sums_[4 * static_cast<std::size_t>(leaf)];
-    sum[0] += x;
-    sum[1] += y;
-    sum[2] += z;
-    sum[3] += intensity;
-    ++points_[leaf];
-  }
-
-  uint32_t find_or_add(int64_t i, int64_t j, int64_t k) {
+  // Adds a run's sums and count to its leaf (run.ijk), which is created if new; `h` =
+  // hash(run.ijk).
+  void add(const VoxelLeaf& run, uint64_t h) {
+    const int64_t i = run.ijk[0], j = run.ijk[1], k = run.ijk[2];
+    const uint64_t tag = h & kTagMask;
     const std::size_t mask = table_.size() - 1;
-    for (std::size_t slot = hash(i, j, k) & mask;; slot = (slot + 1) & mask) {
-      const uint32_t leaf = table_[slot];
-      if (leaf == kNone) break;
-      if (is(leaf, i, j, k)) return leaf;
+    std::size_t slot = h & mask;
+    for (;; slot = (slot + 1) & mask) {
+      const uint64_t entry = table_[slot];
+      if (entry == kEmpty) break;
+      VoxelLeaf& l = leaves_[static_cast<uint32_t>(entry)];
+      if ((entry & kTagMask) == tag && l.ijk[0] == i && l.ijk[1] == j && l.ijk[2] == k) {
+        for (int s = 0; s < 4; ++s) l.sums[s] += run.sums[s];
+        l.count += run.count;
+        return;
+      }
     }
-    const auto leaf = static_cast<uint32_t>(points_.size());
-    ijk_.insert(ijk_.end(), {i, j, k});
-    sums_.insert(sums_.end(), {0.0, 0.0, 0.0, 0.0});
-    points_.push_back(0);
-    if (2 * points_.size() > table_.size()) {
+    const auto leaf = static_cast<uint32_t>(leaves_.size());
+    leaves_.push_back(run);
+    for (int a = 0; a < 3; ++a) {
+      lo_[a] = std::min(lo_[a], run.ijk[a]);
+      hi_[a] = std::max(hi_[a], run.ijk[a]);
+    }
+    if (2 * leaves_.size() > table_.size()) {
       rehash(2 * table_.size());
     } else {
-      insert(leaf);
+      table_[slot] = tag | leaf;  // the free slot that ended the search
     }
-    return leaf;
   }
+  void prefetch(uint64_t h) const noexcept { __builtin_prefetch(&table_[h & (table_.size() - 1)]); }
 
- private:
-  static std::size_t hash(int64_t i, int64_t j, int64_t k) noexcept {
+  static uint64_t hash(int64_t i, int64_t j, int64_t k) noexcept {
     // The coordinates packed 21 bits apart (they are small near the sensor), finished with
     // MurmurHash3's 64-bit mixer so that every bit reaches the low bits the table uses.
     uint64_t h = static_cast<uint64_t>(i) ^ std::rotl(static_cast<uint64_t>(j), 21) ^
@@ -125,25 +121,80 @@ class LeafTable {
     h ^= h >> 33;
     h *= 0xc4ceb9fe1a85ec53ull;
     h ^= h >> 33;
-    return static_cast<std::size_t>(h);
-  }
-  void insert(uint32_t leaf) noexcept {
-    const std::size_t mask = table_.size() - 1;
-    const int64_t* c = &ijk_[3 * static_cast<std::size_t>(leaf)];
-    std::size_t slot = hash(c[0], c[1], c[2]) & mask;
-    while (table_[slot] != kNone) slot = (slot + 1) & mask;
-    table_[slot] = leaf;
-  }
-  void rehash(std::size_t slots) {
-    table_.assign(slots, kNone);
-    for (std::size_t leaf = 0; leaf < points_.size(); ++leaf) insert(static_cast<uint32_t>(leaf));
+    return h;
   }
 
-  std::vector<int64_t>& ijk_;
-  std::vector<double>& sums_;
-  std::vector<uint32_t>& points_;
-  std::vector<uint32_t>& table_;
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};  // leaf number 2^32 - 1: no leaf has it
+  static constexpr uint64_t kTagMask = 0xffffffff00000000ull;
+
+  void insert(uint32_t leaf) noexcept {
+    const std::size_t mask = table_.size() - 1;
+    const int64_t* c = leaves_[leaf].ijk;
+    const uint64_t h = hash(c[0], c[1], c[2]);
+    std::size_t slot = h & mask;
+    while (table_[slot] != kEmpty) slot = (slot + 1) & mask;
+    table_[slot] = (h & kTagMask) | leaf;
+  }
+  void rehash(std::size_t slots) {
+    table_.assign(slots, kEmpty);
+    for (std::size_t leaf = 0; leaf < leaves_.size(); ++leaf) insert(static_cast<uint32_t>(leaf));
+  }
+
+  std::vector<VoxelLeaf>& leaves_;
+  std::vector<uint64_t>& table_;
+  int64_t lo_[3] = {INT64_MAX, INT64_MAX, INT64_MAX};
+  int64_t hi_[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
 };
+
+// Leaf coordinates of a block of points: floor(v / leaf) of the double quotient, the same
+// integers as leaf_of, two points per instruction where SSE2 is there (the same IEEE division).
+// `small` marks the points whose three quotients are below 2^30 in magnitude: only their int32
+// coordinates are valid; the others (far coordinates or non-finite fields) go through leaf_of or
+// are skipped by the caller. (A product with 1 / leaf and an exactness check instead of the
+// division gave the same integers and was 5 % slower.)
+constexpr std::size_t kBlock = 256;
+struct BlockLeaves {
+  int32_t ijk[3][kBlock];
+  uint8_t small[kBlock];
+};
+
+void block_leaves(const float* const (&axes)[3], std::size_t begin, std::size_t count, double leaf,
+                  BlockLeaves& out) {
+  constexpr double kSmall = 1073741824.0;  // 2^30
+  std::fill_n(out.small, count, uint8_t{1});
+  for (int a = 0; a < 3; ++a) {
+    const float* v = axes[a] + begin;
+    int32_t* ijk = out.ijk[a];
+    std::size_t p = 0;
+#if defined(__SSE2__)
+    const __m128d vleaf = _mm_set1_pd(leaf), vsmall = _mm_set1_pd(kSmall);
+    const __m128d sign = _mm_set1_pd(-0.0);
+    for (; p + 2 <= count; p += 2) {
+      const __m128d q = _mm_div_pd(
+          _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v + p)))),
+          vleaf);
+      const __m128i t = _mm_cvttpd_epi32(q);  // truncation; garbage where not small
+      // floor: one less where the truncation lies above the quotient (negative non-integers).
+      const __m128d above = _mm_cmpgt_pd(_mm_cvtepi32_pd(t), q);
+      const __m128i below = _mm_shuffle_epi32(_mm_castpd_si128(above), _MM_SHUFFLE(3, 3, 2, 0));
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(ijk + p), _mm_add_epi32(t, below));
+      const int ok = _mm_movemask_pd(_mm_cmplt_pd(_mm_andnot_pd(sign, q), vsmall));
+      out.small[p] &= static_cast<uint8_t>(ok & 1);
+      out.small[p + 1] &= static_cast<uint8_t>(ok >> 1);
+    }
+#endif
+    for (; p < count; ++p) {
+      const double q = static_cast<double>(v[p]) / leaf;
+      if (!(std::fabs(q) < kSmall)) {
+        out.small[p] = 0;
+        continue;
+      }
+      const auto t = static_cast<int32_t>(q);
+      ijk[p] = t - static_cast<int32_t>(static_cast<double>(t) > q);
+    }
+  }
+}
 
 }  // namespace
 
@@ -169,22 +220,50 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
   out.clear();
   const double leaf = config.leaf_size_m;
 
-  // One pass: each finite point's leaf (i, j, k) is found in a hash table of the leaves seen so
-  // far (or is the previous point's: consecutive scan points mostly share a leaf) and added to
-  // that leaf's sums. Points of a leaf are thus summed in input order, as the stable sort did.
-  LeafTable leaves(scratch, std::max<std::size_t>(n / 4, 1024));
+  // Blocks of points: their leaf coordinates; then runs of consecutive points in one leaf (scan
+  // points mostly share a leaf with their predecessor), each summed on its own; then each run's
+  // leaf found in the hash table and the run's sums added to the leaf's. The runs of a block are
+  // found together, their table slots fetched first, so that their cache misses overlap. A leaf's
+  // sums are thus the sums of its runs in input order, each run summed in input order.
+  LeafTable leaves(scratch, std::max<std::size_t>(n / 8, 1024));
   const float *xs = in.x.data(), *ys = in.y.data(), *zs = in.z.data(), *is = in.intensity.data();
-  uint32_t current = LeafTable::kNone;
-  for (std::size_t p = 0; p < n; ++p) {
-    if (!(std::isfinite(xs[p]) && std::isfinite(ys[p]) && std::isfinite(zs[p]) &&
-          std::isfinite(is[p]))) {
-      continue;
+  const float* const axes[3] = {xs, ys, zs};
+  BlockLeaves block;
+  std::array<VoxelLeaf, kBlock> runs;  // coordinates, sums and count of each run's points
+  std::array<uint64_t, kBlock> hashes;
+  for (std::size_t begin = 0; begin < n; begin += kBlock) {
+    const std::size_t count = std::min(kBlock, n - begin);
+    block_leaves(axes, begin, count, leaf, block);
+    // The open run in registers, written to `runs` when the next one starts.
+    std::size_t run_count = 0;
+    VoxelLeaf open{{0.0, 0.0, 0.0, 0.0}, {0, 0, 0}, 0};
+    for (std::size_t b = 0; b < count; ++b) {
+      const std::size_t p = begin + b;
+      if (!std::isfinite(is[p])) continue;
+      int64_t li = block.ijk[0][b], lj = block.ijk[1][b], lk = block.ijk[2][b];
+      if (block.small[b] == 0) {  // far away or not finite (a small quotient is finite)
+        if (!(std::isfinite(xs[p]) && std::isfinite(ys[p]) && std::isfinite(zs[p]))) continue;
+        li = leaf_of(xs[p], leaf);
+        lj = leaf_of(ys[p], leaf);
+        lk = leaf_of(zs[p], leaf);
+      }
+      if (open.count == 0 || li != open.ijk[0] || lj != open.ijk[1] || lk != open.ijk[2]) {
+        if (open.count > 0) runs[run_count++] = open;
+        open = VoxelLeaf{{0.0, 0.0, 0.0, 0.0}, {li, lj, lk}, 0};
+      }
+      open.sums[0] += xs[p];
+      open.sums[1] += ys[p];
+      open.sums[2] += zs[p];
+      open.sums[3] += is[p];
+      ++open.count;
     }
-    const int64_t li = leaf_of(xs[p], leaf), lj = leaf_of(ys[p], leaf), lk = leaf_of(zs[p], leaf);
-    if (current == LeafTable::kNone || !leaves.is(current, li, lj, lk)) {
-      current = leaves.find_or_add(li, lj, lk);
+    if (open.count > 0) runs[run_count++] = open;
+    for (std::size_t r = 0; r < run_count; ++r) {
+      const int64_t* c = runs[r].ijk;
+      hashes[r] = LeafTable::hash(c[0], c[1], c[2]);
+      leaves.prefetch(hashes[r]);
     }
-    leaves.add(current, xs[p], ys[p], zs[p], is[p]);
+    for (std::size_t r = 0; r < run_count; ++r) leaves.add(runs[r], hashes[r]);
   }
   const std::size_t leaf_count = leaves.size();
   if (leaf_count == 0) return;
@@ -192,13 +271,8 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
   // Output order: key i + nx * (j + ny * k) over the leaves' bounding box (z-major, as PCL).
   int64_t lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
-    lo[a] = hi[a] = leaves.coordinate(0, a);
-  }
-  for (std::size_t l = 1; l < leaf_count; ++l) {
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], leaves.coordinate(l, a));
-      hi[a] = std::max(hi[a], leaves.coordinate(l, a));
-    }
+    lo[a] = leaves.low(a);
+    hi[a] = leaves.high(a);
   }
   const auto nx = static_cast<uint64_t>(hi[0] - lo[0] + 1);
   const auto ny = static_cast<uint64_t>(hi[1] - lo[1] + 1);
@@ -211,9 +285,10 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
   scratch.keys.resize(leaf_count);
   scratch.order.resize(leaf_count);
   for (std::size_t l = 0; l < leaf_count; ++l) {
-    const auto li = static_cast<uint64_t>(leaves.coordinate(l, 0) - lo[0]);
-    const auto lj = static_cast<uint64_t>(leaves.coordinate(l, 1) - lo[1]);
-    const auto lk = static_cast<uint64_t>(leaves.coordinate(l, 2) - lo[2]);
+    const int64_t* c = leaves.leaf(l).ijk;
+    const auto li = static_cast<uint64_t>(c[0] - lo[0]);
+    const auto lj = static_cast<uint64_t>(c[1] - lo[1]);
+    const auto lk = static_cast<uint64_t>(c[2] - lo[2]);
     scratch.keys[l] = li + nx * (lj + ny * lk);
     scratch.order[l] = static_cast<uint32_t>(l);
   }
@@ -222,9 +297,9 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
 
   out.resize(leaf_count);
   for (std::size_t o = 0; o < leaf_count; ++o) {
-    const uint32_t l = scratch.order[o];
-    const double* sum = leaves.sums(l);
-    const double count = static_cast<double>(leaves.count(l));
+    const VoxelLeaf& l = leaves.leaf(scratch.order[o]);
+    const double* sum = l.sums;
+    const auto count = static_cast<double>(l.count);
     out.x[o] = static_cast<float>(sum[0] / count);
     out.y[o] = static_cast<float>(sum[1] / count);
     out.z[o] = static_cast<float>(sum[2] / count);

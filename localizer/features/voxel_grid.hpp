@@ -12,11 +12,15 @@
 // is floor(x / leaf) in the cloud's own frame, PCL's floor(x * (1 / leaf)) in float, so a point
 // within float rounding of a leaf face can land in the neighbouring leaf there.
 //
-// Cost: one pass over the points, which finds each point's leaf in a hash table and adds it to
-// the leaf's sums (in double, in input order), then a radix sort of the leaves' 64-bit keys and one
-// pass over the leaves to average. Allocates only `out` and the scratch; with a reused
-// VoxelGridScratch and an `out` of sufficient capacity a call allocates nothing. Not thread-safe
-// per scratch; `in` is read only. Throws std::invalid_argument for a leaf size <= 0 or non-finite,
+// Cost: one pass over the points in blocks of 256: their leaf coordinates (two per SSE2
+// instruction), the runs of consecutive points that share a leaf, each summed in double in input
+// order, then each run's leaf found in a hash table and the run's sums added to it, in input
+// order; then a radix sort of the leaves' 64-bit keys and one pass over the leaves to average.
+// (Summing by runs changes only how the double sums associate; no float output of three KITTI
+// scans at four leaf sizes and four offsets changed.) Allocates only `out` and the scratch; with a
+// reused VoxelGridScratch and an `out` of sufficient capacity a call allocates nothing. Not
+// thread-safe per scratch; `in` is read only. Throws std::invalid_argument for a leaf size <= 0 or
+// non-finite,
 // `&in == &out`, arrays of unequal length, or a cloud so large that the leaf count overflows 64
 // bits.
 #include <cstdint>
@@ -30,13 +34,19 @@ struct VoxelGridConfig {
   float leaf_size_m = 0.4f;  // paper Sec. IV-B, after Bosse and Zlot 2013
 };
 
+// One non-empty leaf while voxelize runs: one cache line.
+struct alignas(64) VoxelLeaf {
+  double sums[4];  // x, y, z (m) and intensity, in input order
+  int64_t ijk[3];  // leaf coordinates
+  uint32_t count;  // points
+};
+
 // Reusable working memory of voxelize (contents are internal).
 struct VoxelGridScratch {
   std::vector<uint64_t> keys, keys_tmp;
   std::vector<uint32_t> order, order_tmp;
-  std::vector<int64_t> leaf_ijk;
-  std::vector<double> leaf_sums;
-  std::vector<uint32_t> leaf_points, table;
+  std::vector<VoxelLeaf> leaves;
+  std::vector<uint64_t> table;
 };
 
 // Averages x, y, z and intensity of the points in each leaf; empty in -> empty out.

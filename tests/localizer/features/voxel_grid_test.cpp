@@ -155,6 +155,26 @@ TEST(Voxelize, FarFromTheOriginMatchesReference) {
   expect_same(out, reference_voxelize(in, 0.4f), 0.02f);
 }
 
+TEST(Voxelize, LeafCoordinatesBeyondTwoToTheThirtyMatchReference) {
+  // With 1 mm leaves, points 2000 km out have leaf coordinates beyond 2^30, which voxelize takes
+  // through its 64-bit path; they are mixed with near points (its 32-bit path) in every block
+  // and run, with a NaN in between (z in one leaf: the box of 2e9 x 3e9 leaves fits 64 bits).
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-5.0f, 5.0f);
+  Cloud in;
+  for (int i = 0; i < 3000; ++i) {
+    if (i % 3 == 0) {
+      in.push_back(2.0e6f + u(rng), -3.0e6f + u(rng), 0.0005f, 1.0f);
+    } else {
+      in.push_back(u(rng) * 1e-3f, u(rng) * 1e-3f, 0.0005f, 2.0f);
+    }
+    if (i % 997 == 0) in.push_back(std::numeric_limits<float>::quiet_NaN(), 0.0f, 0.0f, 0.0f);
+  }
+  Cloud out;
+  voxelize(in, {.leaf_size_m = 1e-3f}, out);
+  expect_same(out, reference_voxelize(in, 1e-3f), 0.3f);  // float spacing at 3e6 m is 0.25 m
+}
+
 TEST(Voxelize, NonFinitePointsAreSkipped) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
