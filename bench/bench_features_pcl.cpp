@@ -29,6 +29,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "localizer/features/fpfh.hpp"
 #include "localizer/features/iss.hpp"
 #include "localizer/features/shot.hpp"
@@ -86,6 +88,16 @@ std::string load_average() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // libgomp's idle threads spin for a while after each of PCL's parallel regions (its default
+  // wait policy), and on 2 cores that spinning took the second core from our 2-thread runs that
+  // follow (our CPU time rose from 20 to 27 ms on ISHOT; PCL's times did not change with the
+  // passive policy). libgomp reads the policy when it is loaded, so the bench runs itself again
+  // with OMP_WAIT_POLICY=passive unless the caller chose a policy.
+  if (std::getenv("OMP_WAIT_POLICY") == nullptr) {
+    setenv("OMP_WAIT_POLICY", "passive", 1);
+    execv("/proc/self/exe", argv);
+    std::perror("bench_features_pcl: re-running with OMP_WAIT_POLICY=passive failed");
+  }
   int repeats = 5;
   std::string only;
   int only_threads = 0;
@@ -129,9 +141,10 @@ int main(int argc, char** argv) {
 
   std::printf(
       "scan %s: %zu points within %.0f m, %zu voxels (%zu with a normal), %zu ISS-BR "
-      "keypoints; descriptor radius %.0f m; %d repeats; load average %s\n",
+      "keypoints; descriptor radius %.0f m; %d repeats; OMP_WAIT_POLICY=%s; load average %s\n",
       file.filename().c_str(), scan.raw.size(), kRangeM, voxels_all.size(), scan.voxels.size(),
-      keypoints.size(), kDescriptorRadiusM, repeats, load_average().c_str());
+      keypoints.size(), kDescriptorRadiusM, repeats, std::getenv("OMP_WAIT_POLICY"),
+      load_average().c_str());
 
   IssConfig iss;  // PCL's algorithm with our default radii and thresholds
   iss.density_radius_m = 0.0f;
