@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "localizer/features/fast_atan2.hpp"
 #include "localizer/features/reference_frame.hpp"
 
 namespace ishot::localizer {
@@ -176,9 +177,9 @@ FeatureStatus describe(const Job& job, uint32_t keypoint, std::vector<Neighbor>&
     // bits, checked on 8e7 pairs), without the library call (5 % of the time).
     const auto xy_length = static_cast<float>(std::sqrt(
         static_cast<double>(local.x()) * local.x() + static_cast<double>(local.y()) * local.y()));
-    const float elevation = std::atan2(local.z(), xy_length);
+    const float elevation = detail::precise_atan2(local.z(), xy_length);
     const Split spatial[3] = {
-        split_azimuth(std::atan2(local.y(), local.x())),
+        split_azimuth(detail::precise_atan2(local.y(), local.x())),
         split_linear(distance / half_radius - 0.5f, 2, job.interpolation),  // centres R/4, 3R/4
         split_linear(elevation / (kPi / 2.0f) + 0.5f, 2, job.interpolation),
     };
