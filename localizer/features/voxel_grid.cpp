@@ -300,10 +300,23 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
     const VoxelLeaf& l = leaves.leaf(scratch.order[o]);
     const double* sum = l.sums;
     const auto count = static_cast<double>(l.count);
+#if defined(__SSE2__)
+    // The four means two per division (the same IEEE quotients).
+    alignas(16) float mean[4];
+    const __m128d points = _mm_set1_pd(count);
+    const __m128 xy = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum), points));
+    const __m128 zi = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum + 2), points));
+    _mm_store_ps(mean, _mm_movelh_ps(xy, zi));
+    out.x[o] = mean[0];
+    out.y[o] = mean[1];
+    out.z[o] = mean[2];
+    out.intensity[o] = mean[3];
+#else
     out.x[o] = static_cast<float>(sum[0] / count);
     out.y[o] = static_cast<float>(sum[1] / count);
     out.z[o] = static_cast<float>(sum[2] / count);
     out.intensity[o] = static_cast<float>(sum[3] / count);
+#endif
   }
 }
 
