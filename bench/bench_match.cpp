@@ -271,6 +271,7 @@ void plain_match(platform::WorkerPool& pool, const DescriptorDatabase& db,
   });
 }
 
+#if defined(ISHOT_HAVE_FAISS) || defined(ISHOT_HAVE_HNSWLIB)
 // From squared distances, ascending: the Match2 the others are compared in.
 Match2 from_squared(int64_t r1, float s1, int64_t r2, float s2) {
   Match2 m;
@@ -278,6 +279,7 @@ Match2 from_squared(int64_t r1, float s1, int64_t r2, float s2) {
   if (r2 >= 0) m.second = static_cast<uint32_t>(r2), m.second_dist = std::sqrt(std::max(s2, 0.0f));
   return m;
 }
+#endif
 
 // ---- the table ---------------------------------------------------------------------------------
 
