@@ -23,8 +23,8 @@ if(PCL_FOUND AND ISHOT_PCL_CHECKS)
   target_include_directories(bench_features_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_compile_definitions(bench_features_pcl PRIVATE ${PCL_DEFINITIONS}
     ISHOT_SHARED_DATA_DEFAULT="${ISHOT_SHARED_DATA}")
-  target_link_libraries(bench_features_pcl PRIVATE ishot::localizer_features ${PCL_LIBRARIES}
-                                                   OpenMP::OpenMP_CXX)
+  target_link_libraries(bench_features_pcl PRIVATE ishot::localizer_features CLI11::CLI11
+                                                   ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
   ishot_target_defaults(bench_features_pcl)
 endif()
 

@@ -7,7 +7,7 @@
 // Fairness: PCL's compute() builds its k-d tree every call, so our timings include building our
 // NeighborSearch too; both get the same radius, the same normals and the same keypoints, and
 // ISS runs with PCL's algorithm (density_radius_m = 0, min_l3_over_l1 = 0).
-// Usage: bench_features_pcl [--repeats N] [--scan FILE] [--only TEXT] [--threads N]
+// Usage: bench_features_pcl [--repeats N] [--scan FILE] [--only TEXT] [--threads 1|2] (--help)
 // (--only: the stages whose name contains TEXT; --threads: only that thread count, for profiling)
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh_omp.h>
@@ -16,6 +16,8 @@
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/keypoints/iss_3d.h>
 #include <pcl/search/kdtree.h>
+
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -106,17 +108,19 @@ int main(int argc, char** argv) {
   if (const char* env = std::getenv("ISHOT_SHARED_DATA"); env != nullptr && *env != '\0') {
     file = std::filesystem::path(env) / "real-scans/kitti00-start/velodyne/000000.bin";
   }
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--repeats") == 0) {
-      repeats = std::max(1, std::atoi(argv[i + 1]));
-    } else if (std::strcmp(argv[i], "--scan") == 0) {
-      file = argv[i + 1];
-    } else if (std::strcmp(argv[i], "--only") == 0) {
-      only = argv[i + 1];
-    } else if (std::strcmp(argv[i], "--threads") == 0) {
-      only_threads = std::atoi(argv[i + 1]);
-    }
-  }
+  CLI::App app{
+      "Our feature stages vs PCL's on one KITTI scan cropped to 40 m, same input and thread "
+      "count (1 and 2); prints medians and PCL/ours as a Markdown table."};
+  app.add_option("--repeats", repeats, "timed runs per stage and side (medians reported)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--scan", file, "KITTI .bin scan (float32 x, y, z, reflectance)")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
+  app.add_option("--only", only, "only the stages whose name contains this text");
+  app.add_option("--threads", only_threads, "only this thread count (1 or 2)")
+      ->check(CLI::Range(1, 2));
+  CLI11_PARSE(app, argc, argv);
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
 
   ishot::platform::ThreadFactory factory;

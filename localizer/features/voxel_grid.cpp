@@ -15,7 +15,7 @@
 namespace ishot::localizer {
 namespace {
 
-constexpr int kRadixBits = 11;  // 2048 counters fit in L1; 3 passes cover 33-bit keys
+constexpr int kRadixBits = 11;  // 2048 counters fit in L1; 2 passes cover a 20-bit key
 constexpr std::size_t kRadixSize = std::size_t{1} << kRadixBits;
 
 // Leaf coordinate along one axis: floor(v / leaf) of the double quotient. Division (not
@@ -62,138 +62,188 @@ void radix_sort(std::vector<uint64_t>& keys, std::vector<uint32_t>& order,
   }
 }
 
-// The leaves met so far, one cache line each (sums, coordinates and count together), found by an
-// open-addressing hash table (linear probing, at most half full) whose slots hold a leaf's number
-// and the high 32 bits of its hash: a probe reads a leaf's line only when those bits match, so a
-// new leaf (half of all finds on a scan) is inserted without touching any other leaf.
-class LeafTable {
- public:
-  LeafTable(VoxelGridScratch& scratch, std::size_t expected_leaves)
-      : leaves_(scratch.leaves), table_(scratch.table) {
-    leaves_.clear();
-    table_.assign(std::bit_ceil(2 * expected_leaves), kEmpty);
-  }
+constexpr std::size_t kNotFast = ~std::size_t{0};  // fast_runs: the block needs general_runs
 
-  [[nodiscard]] std::size_t size() const noexcept { return leaves_.size(); }
-  [[nodiscard]] const VoxelLeaf& leaf(std::size_t l) const noexcept { return leaves_[l]; }
-  // The bounding box of the leaves' coordinates (when size() > 0).
-  [[nodiscard]] int64_t low(int axis) const noexcept { return lo_[axis]; }
-  [[nodiscard]] int64_t high(int axis) const noexcept { return hi_[axis]; }
-
-  // Adds a run's sums and count to its leaf (run.ijk), which is created if new; `h` =
-  // hash(run.ijk).
-  void add(const VoxelLeaf& run, uint64_t h) {
-    const int64_t i = run.ijk[0], j = run.ijk[1], k = run.ijk[2];
-    const uint64_t tag = h & kTagMask;
-    const std::size_t mask = table_.size() - 1;
-    std::size_t slot = h & mask;
-    for (;; slot = (slot + 1) & mask) {
-      const uint64_t entry = table_[slot];
-      if (entry == kEmpty) break;
-      VoxelLeaf& l = leaves_[static_cast<uint32_t>(entry)];
-      if ((entry & kTagMask) == tag && l.ijk[0] == i && l.ijk[1] == j && l.ijk[2] == k) {
-        for (int s = 0; s < 4; ++s) l.sums[s] += run.sums[s];
-        l.count += run.count;
-        return;
-      }
+// The runs of any block, one point at a time: points with a non-finite field are skipped, every
+// leaf coordinate comes from leaf_of. Each run is summed in double in input order.
+std::size_t general_runs(const float* xs, const float* ys, const float* zs, const float* is,
+                         std::size_t count, double leaf, VoxelLeaf* runs) {
+  std::size_t run_count = 0;
+  VoxelLeaf open{{0.0, 0.0, 0.0, 0.0}, {0, 0, 0}, 0};  // the open run, stored when it ends
+  for (std::size_t b = 0; b < count; ++b) {
+    if (!(std::isfinite(xs[b]) && std::isfinite(ys[b]) && std::isfinite(zs[b]) &&
+          std::isfinite(is[b]))) {
+      continue;
     }
-    const auto leaf = static_cast<uint32_t>(leaves_.size());
-    leaves_.push_back(run);
-    for (int a = 0; a < 3; ++a) {
-      lo_[a] = std::min(lo_[a], run.ijk[a]);
-      hi_[a] = std::max(hi_[a], run.ijk[a]);
+    const int64_t i = leaf_of(xs[b], leaf), j = leaf_of(ys[b], leaf), k = leaf_of(zs[b], leaf);
+    if (open.count == 0 || i != open.ijk[0] || j != open.ijk[1] || k != open.ijk[2]) {
+      if (open.count > 0) runs[run_count++] = open;
+      open = VoxelLeaf{{0.0, 0.0, 0.0, 0.0}, {i, j, k}, 0};
     }
-    if (2 * leaves_.size() > table_.size()) {
-      rehash(2 * table_.size());
-    } else {
-      table_[slot] = tag | leaf;  // the free slot that ended the search
-    }
+    open.sums[0] += xs[b];
+    open.sums[1] += ys[b];
+    open.sums[2] += zs[b];
+    open.sums[3] += is[b];
+    ++open.count;
   }
-  void prefetch(uint64_t h) const noexcept { __builtin_prefetch(&table_[h & (table_.size() - 1)]); }
+  if (open.count > 0) runs[run_count++] = open;
+  return run_count;
+}
 
-  static uint64_t hash(int64_t i, int64_t j, int64_t k) noexcept {
-    // The coordinates packed 21 bits apart (they are small near the sensor), finished with
-    // MurmurHash3's 64-bit mixer so that every bit reaches the low bits the table uses.
-    uint64_t h = static_cast<uint64_t>(i) ^ std::rotl(static_cast<uint64_t>(j), 21) ^
-                 std::rotl(static_cast<uint64_t>(k), 42);
-    h ^= h >> 33;
-    h *= 0xff51afd7ed558ccdull;
-    h ^= h >> 33;
-    h *= 0xc4ceb9fe1a85ec53ull;
-    h ^= h >> 33;
-    return h;
-  }
-
- private:
-  static constexpr uint64_t kEmpty = ~uint64_t{0};  // leaf number 2^32 - 1: no leaf has it
-  static constexpr uint64_t kTagMask = 0xffffffff00000000ull;
-
-  void insert(uint32_t leaf) noexcept {
-    const std::size_t mask = table_.size() - 1;
-    const int64_t* c = leaves_[leaf].ijk;
-    const uint64_t h = hash(c[0], c[1], c[2]);
-    std::size_t slot = h & mask;
-    while (table_[slot] != kEmpty) slot = (slot + 1) & mask;
-    table_[slot] = (h & kTagMask) | leaf;
-  }
-  void rehash(std::size_t slots) {
-    table_.assign(slots, kEmpty);
-    for (std::size_t leaf = 0; leaf < leaves_.size(); ++leaf) insert(static_cast<uint32_t>(leaf));
-  }
-
-  std::vector<VoxelLeaf>& leaves_;
-  std::vector<uint64_t>& table_;
-  int64_t lo_[3] = {INT64_MAX, INT64_MAX, INT64_MAX};
-  int64_t hi_[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
-};
-
-// Leaf coordinates of a block of points: floor(v / leaf) of the double quotient, the same
-// integers as leaf_of, two points per instruction where SSE2 is there (the same IEEE division).
-// `small` marks the points whose three quotients are below 2^30 in magnitude: only their int32
-// coordinates are valid; the others (far coordinates or non-finite fields) go through leaf_of or
-// are skipped by the caller. (A product with 1 / leaf and an exactness check instead of the
-// division gave the same integers and was 5 % slower.)
-constexpr std::size_t kBlock = 256;
-struct BlockLeaves {
-  int32_t ijk[3][kBlock];
-  uint8_t small[kBlock];
-};
-
-void block_leaves(const float* const (&axes)[3], std::size_t begin, std::size_t count, double leaf,
-                  BlockLeaves& out) {
-  constexpr double kSmall = 1073741824.0;  // 2^30
-  std::fill_n(out.small, count, uint8_t{1});
-  for (int a = 0; a < 3; ++a) {
-    const float* v = axes[a] + begin;
-    int32_t* ijk = out.ijk[a];
-    std::size_t p = 0;
 #if defined(__SSE2__)
-    const __m128d vleaf = _mm_set1_pd(leaf), vsmall = _mm_set1_pd(kSmall);
-    const __m128d sign = _mm_set1_pd(-0.0);
-    for (; p + 2 <= count; p += 2) {
-      const __m128d q = _mm_div_pd(
-          _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v + p)))),
-          vleaf);
-      const __m128i t = _mm_cvttpd_epi32(q);  // truncation; garbage where not small
-      // floor: one less where the truncation lies above the quotient (negative non-integers).
+// The same runs, sums and leaf coordinates as general_runs, for the usual block: every field
+// finite, the first point's leaf within 2^30 leaves of the origin and every other leaf within
+// 2^20 leaves of it on each axis; kNotFast for any other block. Two passes without a branch per
+// point (a scan's runs are 5 points long on average, and a branch on their ends mispredicts):
+// (1) two points per SSE2 instruction: floor(v / leaf) from the same IEEE division as leaf_of
+// (truncated, then one less below negative non-integers), the three coordinates packed into one
+// 64-bit key relative to the first point's leaf, the fields widened to double; (2) a point starts
+// a run where its key differs from its predecessor's, and every point stores its run's running
+// sums, so each run's record ends with its total: the same additions in the same order.
+struct FastBlock {
+  uint64_t key[kVoxelBlock];
+  __m128d xy[kVoxelBlock], zi[kVoxelBlock];  // (x, y) and (z, intensity) widened to double
+};
+
+// Not inlined: inlined into voxelize, its pointers were reloaded from the stack (1-2 % slower).
+[[gnu::noinline]] std::size_t fast_runs(const float* xs, const float* ys, const float* zs,
+                                        const float* is, std::size_t count, double leaf,
+                                        FastBlock& block, VoxelLeaf* runs) {
+  constexpr double kSmall = 1073741824.0;  // 2^30: the int32 truncation is valid below it
+  constexpr uint32_t kHalf = 1u << 20;     // key fields: 21 bits, the first point's leaf at 2^20
+  const double q0[3] = {xs[0] / leaf, ys[0] / leaf, zs[0] / leaf};
+  if (!(std::fabs(q0[0]) < kSmall && std::fabs(q0[1]) < kSmall && std::fabs(q0[2]) < kSmall)) {
+    return kNotFast;
+  }
+  uint32_t base[3];  // the first point's leaf minus 2^20, in two's complement
+  for (int a = 0; a < 3; ++a) {
+    const auto t = static_cast<int32_t>(q0[a]);
+    base[a] =
+        static_cast<uint32_t>(t - static_cast<int32_t>(static_cast<double>(t) > q0[a])) - kHalf;
+  }
+
+  const __m128d vleaf = _mm_set1_pd(leaf);
+  const __m128i vbase[3] = {_mm_set1_epi32(static_cast<int32_t>(base[0])),
+                            _mm_set1_epi32(static_cast<int32_t>(base[1])),
+                            _mm_set1_epi32(static_cast<int32_t>(base[2]))};
+  const float* const axes[3] = {xs, ys, zs};
+  // OR of all key fields: any bit above the 21st means a leaf too far from the first point's, or
+  // a truncation out of int32 range (NaN, inf or far: 0x80000000, about 2^31 from every base).
+  __m128i fields = _mm_setzero_si128();
+  __m128d nonfinite = _mm_setzero_pd();  // sum of I - I: NaN once an intensity is inf or NaN
+  // Points p and p + 1 (both p when p is the odd last one: stored twice, the second unused).
+  const auto pair = [&](std::size_t p, auto load) {
+    __m128d v[3];
+    __m128i rel[3];
+    // Unrolled: rolled (GCC -O2), v and rel went through memory (5 % slower).
+#pragma GCC unroll 3
+    for (int a = 0; a < 3; ++a) {
+      v[a] = load(axes[a] + p);
+      const __m128d q = _mm_div_pd(v[a], vleaf);
+      const __m128i t = _mm_cvttpd_epi32(q);  // lanes 0, 1
       const __m128d above = _mm_cmpgt_pd(_mm_cvtepi32_pd(t), q);
       const __m128i below = _mm_shuffle_epi32(_mm_castpd_si128(above), _MM_SHUFFLE(3, 3, 2, 0));
-      _mm_storel_epi64(reinterpret_cast<__m128i*>(ijk + p), _mm_add_epi32(t, below));
-      const int ok = _mm_movemask_pd(_mm_cmplt_pd(_mm_andnot_pd(sign, q), vsmall));
-      out.small[p] &= static_cast<uint8_t>(ok & 1);
-      out.small[p + 1] &= static_cast<uint8_t>(ok >> 1);
+      rel[a] = _mm_sub_epi32(_mm_add_epi32(t, below), vbase[a]);
     }
-#endif
-    for (; p < count; ++p) {
-      const double q = static_cast<double>(v[p]) / leaf;
-      if (!(std::fabs(q) < kSmall)) {
-        out.small[p] = 0;
-        continue;
-      }
-      const auto t = static_cast<int32_t>(q);
-      ijk[p] = t - static_cast<int32_t>(static_cast<double>(t) > q);
+    fields = _mm_or_si128(fields, _mm_or_si128(rel[0], _mm_or_si128(rel[1], rel[2])));
+    const __m128d vi = load(is + p);
+    nonfinite = _mm_add_pd(nonfinite, _mm_sub_pd(vi, vi));
+    const __m128i zero = _mm_setzero_si128();
+    const __m128i key =
+        _mm_or_si128(_mm_unpacklo_epi32(rel[0], zero),
+                     _mm_or_si128(_mm_slli_epi64(_mm_unpacklo_epi32(rel[1], zero), 21),
+                                  _mm_slli_epi64(_mm_unpacklo_epi32(rel[2], zero), 42)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(block.key + p), key);
+    block.xy[p] = _mm_unpacklo_pd(v[0], v[1]);
+    block.zi[p] = _mm_unpacklo_pd(v[2], vi);
+    block.xy[p + 1] = _mm_unpackhi_pd(v[0], v[1]);
+    block.zi[p + 1] = _mm_unpackhi_pd(v[2], vi);
+  };
+  std::size_t p = 0;
+  for (; p + 2 <= count; p += 2) {
+    pair(p, [](const float* v) {
+      return _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v))));
+    });
+  }
+  if (p < count) pair(p, [](const float* v) { return _mm_cvtps_pd(_mm_load1_ps(v)); });
+  uint64_t field_bits = 0;  // lanes 0 and 1 of `fields`
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(&field_bits), fields);
+  if ((field_bits & ~0x001fffff001fffffull) != 0 ||
+      _mm_movemask_pd(_mm_cmpeq_pd(nonfinite, _mm_setzero_pd())) != 3) {
+    return kNotFast;
+  }
+
+  uint64_t previous = ~uint64_t{0};  // no key: keys have 63 bits
+  std::size_t r = ~std::size_t{0};
+  uint32_t points = 0;
+  __m128d xy = _mm_setzero_pd(), zi = _mm_setzero_pd();
+  for (std::size_t b = 0; b < count; ++b) {
+    const uint64_t starts = block.key[b] != previous;
+    previous = block.key[b];
+    r += starts;
+    const uint64_t same = starts - 1;  // all ones within a run, zero at its first point
+    const __m128d keep = _mm_castsi128_pd(_mm_set1_epi64x(static_cast<int64_t>(same)));
+    xy = _mm_add_pd(_mm_and_pd(keep, xy), block.xy[b]);  // 0.0 + v at a run's first point
+    zi = _mm_add_pd(_mm_and_pd(keep, zi), block.zi[b]);
+    points = (points & static_cast<uint32_t>(same)) + 1;
+    VoxelLeaf& run = runs[r];
+    _mm_store_pd(run.sums, xy);
+    _mm_store_pd(run.sums + 2, zi);
+    run.ijk[0] = static_cast<int64_t>(previous);
+    run.count = points;
+  }
+  const std::size_t run_count = r + 1;
+  constexpr uint64_t kField = (uint64_t{1} << 21) - 1;
+  for (std::size_t q = 0; q < run_count; ++q) {  // keys back to leaf coordinates
+    const auto key = static_cast<uint64_t>(runs[q].ijk[0]);
+    for (int a = 0; a < 3; ++a) {
+      runs[q].ijk[a] =
+          static_cast<int32_t>(static_cast<uint32_t>((key >> (21 * a)) & kField) + base[a]);
     }
   }
+  return run_count;
+}
+#endif
+
+// The leaves' sums and counts from the runs in leaf order (`keys` sorted, `order` the runs'
+// indices), written to leaves[0, returned count): each leaf's runs added in the given order.
+// Without a branch per run: every run stores its leaf's running sums, so a leaf's record ends
+// with its total.
+std::size_t sum_leaves(const VoxelLeaf* runs, const uint64_t* keys, const uint32_t* order,
+                       std::size_t run_count, VoxelLeaf* leaves) {
+  std::size_t l = ~std::size_t{0};
+  uint64_t previous = ~uint64_t{0};  // no key: keys are below the box's cell count
+  uint32_t points = 0;
+#if defined(__SSE2__)
+  __m128d xy = _mm_setzero_pd(), zi = _mm_setzero_pd();
+#else
+  double sums[4] = {0.0, 0.0, 0.0, 0.0};
+#endif
+  for (std::size_t o = 0; o < run_count; ++o) {
+    if (o + 8 < run_count) __builtin_prefetch(runs + order[o + 8]);
+    const VoxelLeaf& run = runs[order[o]];
+    const uint64_t starts = keys[o] != previous;
+    previous = keys[o];
+    l += starts;
+    const uint64_t same = starts - 1;  // all ones within a leaf, zero at its first run
+#if defined(__SSE2__)
+    const __m128d keep = _mm_castsi128_pd(_mm_set1_epi64x(static_cast<int64_t>(same)));
+    xy = _mm_add_pd(_mm_and_pd(keep, xy), _mm_load_pd(run.sums));  // 0.0 + v at a first run
+    zi = _mm_add_pd(_mm_and_pd(keep, zi), _mm_load_pd(run.sums + 2));
+    _mm_store_pd(leaves[l].sums, xy);
+    _mm_store_pd(leaves[l].sums + 2, zi);
+#else
+    // s * 0.0 + v == v exactly (a run's sums are never -0.0), s * 1.0 + v == s + v.
+    const double keep = starts ? 0.0 : 1.0;
+    for (int a = 0; a < 4; ++a) {
+      sums[a] = sums[a] * keep + run.sums[a];
+      leaves[l].sums[a] = sums[a];
+    }
+#endif
+    points = (points & static_cast<uint32_t>(same)) + run.count;
+    leaves[l].count = points;
+  }
+  return l + 1;
 }
 
 }  // namespace
@@ -220,60 +270,42 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
   out.clear();
   const double leaf = config.leaf_size_m;
 
-  // Blocks of points: their leaf coordinates; then runs of consecutive points in one leaf (scan
-  // points mostly share a leaf with their predecessor), each summed on its own; then each run's
-  // leaf found in the hash table and the run's sums added to the leaf's. The runs of a block are
-  // found together, their table slots fetched first, so that their cache misses overlap. A leaf's
-  // sums are thus the sums of its runs in input order, each run summed in input order.
-  LeafTable leaves(scratch, std::max<std::size_t>(n / 8, 1024));
+  // 1. The runs of consecutive points in one leaf (scan points mostly share a leaf with their
+  // predecessor), block by block, and the bounding box of their leaves.
+  std::size_t run_total = 0;
+  int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX};
+  int64_t hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
   const float *xs = in.x.data(), *ys = in.y.data(), *zs = in.z.data(), *is = in.intensity.data();
-  const float* const axes[3] = {xs, ys, zs};
-  BlockLeaves block;
-  std::array<VoxelLeaf, kBlock> runs;  // coordinates, sums and count of each run's points
-  std::array<uint64_t, kBlock> hashes;
-  for (std::size_t begin = 0; begin < n; begin += kBlock) {
-    const std::size_t count = std::min(kBlock, n - begin);
-    block_leaves(axes, begin, count, leaf, block);
-    // The open run in registers, written to `runs` when the next one starts.
-    std::size_t run_count = 0;
-    VoxelLeaf open{{0.0, 0.0, 0.0, 0.0}, {0, 0, 0}, 0};
-    for (std::size_t b = 0; b < count; ++b) {
-      const std::size_t p = begin + b;
-      if (!std::isfinite(is[p])) continue;
-      int64_t li = block.ijk[0][b], lj = block.ijk[1][b], lk = block.ijk[2][b];
-      if (block.small[b] == 0) {  // far away or not finite (a small quotient is finite)
-        if (!(std::isfinite(xs[p]) && std::isfinite(ys[p]) && std::isfinite(zs[p]))) continue;
-        li = leaf_of(xs[p], leaf);
-        lj = leaf_of(ys[p], leaf);
-        lk = leaf_of(zs[p], leaf);
-      }
-      if (open.count == 0 || li != open.ijk[0] || lj != open.ijk[1] || lk != open.ijk[2]) {
-        if (open.count > 0) runs[run_count++] = open;
-        open = VoxelLeaf{{0.0, 0.0, 0.0, 0.0}, {li, lj, lk}, 0};
-      }
-      open.sums[0] += xs[p];
-      open.sums[1] += ys[p];
-      open.sums[2] += zs[p];
-      open.sums[3] += is[p];
-      ++open.count;
+#if defined(__SSE2__)
+  FastBlock fast;  // 10 KiB
+#endif
+  for (std::size_t begin = 0; begin < n; begin += kVoxelBlock) {
+    const std::size_t count = std::min(kVoxelBlock, n - begin);
+    // Room for a block's runs (at most one a point); grows during warm-up only.
+    if (scratch.runs.size() < run_total + count) scratch.runs.resize(run_total + count);
+    VoxelLeaf* const block_runs = scratch.runs.data() + run_total;
+    std::size_t run_count = kNotFast;
+#if defined(__SSE2__)
+    run_count =
+        fast_runs(xs + begin, ys + begin, zs + begin, is + begin, count, leaf, fast, block_runs);
+#endif
+    if (run_count == kNotFast) {
+      run_count =
+          general_runs(xs + begin, ys + begin, zs + begin, is + begin, count, leaf, block_runs);
     }
-    if (open.count > 0) runs[run_count++] = open;
     for (std::size_t r = 0; r < run_count; ++r) {
-      const int64_t* c = runs[r].ijk;
-      hashes[r] = LeafTable::hash(c[0], c[1], c[2]);
-      leaves.prefetch(hashes[r]);
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], block_runs[r].ijk[a]);
+        hi[a] = std::max(hi[a], block_runs[r].ijk[a]);
+      }
     }
-    for (std::size_t r = 0; r < run_count; ++r) leaves.add(runs[r], hashes[r]);
+    run_total += run_count;
   }
-  const std::size_t leaf_count = leaves.size();
-  if (leaf_count == 0) return;
+  if (run_total == 0) return;
+  const VoxelLeaf* const runs = scratch.runs.data();
 
-  // Output order: key i + nx * (j + ny * k) over the leaves' bounding box (z-major, as PCL).
-  int64_t lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = leaves.low(a);
-    hi[a] = leaves.high(a);
-  }
+  // 2. The runs sorted by leaf: key i + nx * (j + ny * k) over the bounding box (z-major, as
+  // PCL). The sort is stable, so each leaf's runs stay in input order.
   const auto nx = static_cast<uint64_t>(hi[0] - lo[0] + 1);
   const auto ny = static_cast<uint64_t>(hi[1] - lo[1] + 1);
   const auto nz = static_cast<uint64_t>(hi[2] - lo[2] + 1);
@@ -282,30 +314,36 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
     throw std::invalid_argument(
         "voxelize: the cloud spans more than 2^64 leaves; increase leaf_size_m or crop the cloud");
   }
-  scratch.keys.resize(leaf_count);
-  scratch.order.resize(leaf_count);
-  for (std::size_t l = 0; l < leaf_count; ++l) {
-    const int64_t* c = leaves.leaf(l).ijk;
+  scratch.keys.resize(run_total);
+  scratch.order.resize(run_total);
+  for (std::size_t r = 0; r < run_total; ++r) {
+    const int64_t* c = runs[r].ijk;
     const auto li = static_cast<uint64_t>(c[0] - lo[0]);
     const auto lj = static_cast<uint64_t>(c[1] - lo[1]);
     const auto lk = static_cast<uint64_t>(c[2] - lo[2]);
-    scratch.keys[l] = li + nx * (lj + ny * lk);
-    scratch.order[l] = static_cast<uint32_t>(l);
+    scratch.keys[r] = li + nx * (lj + ny * lk);
+    scratch.order[r] = static_cast<uint32_t>(r);
   }
   radix_sort(scratch.keys, scratch.order, scratch.keys_tmp, scratch.order_tmp,
              static_cast<int>(std::bit_width(cells - 1)));
 
+  // 3. Each leaf's sums: its runs' sums added in input order.
+  if (scratch.leaves.size() < run_total) scratch.leaves.resize(run_total);
+  const std::size_t leaf_count =
+      sum_leaves(runs, scratch.keys.data(), scratch.order.data(), run_total, scratch.leaves.data());
+  const VoxelLeaf* const leaves = scratch.leaves.data();
+
+  // 4. The means.
   out.resize(leaf_count);
   for (std::size_t o = 0; o < leaf_count; ++o) {
-    const VoxelLeaf& l = leaves.leaf(scratch.order[o]);
-    const double* sum = l.sums;
-    const auto count = static_cast<double>(l.count);
+    const double* sum = leaves[o].sums;
+    const auto count = static_cast<double>(leaves[o].count);
 #if defined(__SSE2__)
     // The four means two per division (the same IEEE quotients).
     alignas(16) float mean[4];
-    const __m128d points = _mm_set1_pd(count);
-    const __m128 xy = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum), points));
-    const __m128 zi = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum + 2), points));
+    const __m128d points_d = _mm_set1_pd(count);
+    const __m128 xy = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum), points_d));
+    const __m128 zi = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum + 2), points_d));
     _mm_store_ps(mean, _mm_movelh_ps(xy, zi));
     out.x[o] = mean[0];
     out.y[o] = mean[1];

@@ -12,17 +12,24 @@
 // is floor(x / leaf) in the cloud's own frame, PCL's floor(x * (1 / leaf)) in float, so a point
 // within float rounding of a leaf face can land in the neighbouring leaf there.
 //
-// Cost: one pass over the points in blocks of 256: their leaf coordinates (two per SSE2
-// instruction), the runs of consecutive points that share a leaf, each summed in double in input
-// order, then each run's leaf found in a hash table and the run's sums added to it, in input
-// order; then a radix sort of the leaves' 64-bit keys and one pass over the leaves to average.
-// (Summing by runs changes only how the double sums associate; no float output of three KITTI
-// scans at four leaf sizes and four offsets changed.) Allocates only `out` and the scratch; with a
-// reused VoxelGridScratch and an `out` of sufficient capacity a call allocates nothing. Not
-// thread-safe per scratch; `in` is read only. Throws std::invalid_argument for a leaf size <= 0 or
-// non-finite,
-// `&in == &out`, arrays of unequal length, or a cloud so large that the leaf count overflows 64
-// bits.
+// Summation order (it fixes the double sums, hence every output bit): a run is a maximal
+// sequence of consecutive finite points in one leaf within one block of kVoxelBlock input points
+// (blocks start at input index 0, kVoxelBlock, ...; a skipped non-finite point does not end a
+// run). Each run is summed in double in input order from 0.0; each leaf's sum is its runs' sums
+// added in input order from 0.0; the mean is that sum divided by the point count in double,
+// rounded to float. (Sums of floats this near each other are mostly exact in double: no float
+// output of three KITTI scans at four leaf sizes and four offsets differs from summing point by
+// point.)
+//
+// Cost: one pass over the points block by block, finding the runs (scan points mostly share a
+// leaf with their predecessor: 5 points a run on a KITTI scan), two points per SSE2 instruction
+// and without a branch per point for blocks of finite points near each other, point by point
+// otherwise; then a radix sort of the runs by leaf and one pass adding each leaf's runs; then the
+// means. Allocates only `out` and the scratch; with a reused VoxelGridScratch and an `out` of
+// sufficient capacity a call allocates nothing. Not thread-safe per scratch; `in` is read only.
+// Throws std::invalid_argument for a leaf size <= 0 or non-finite, `&in == &out`, arrays of
+// unequal length, or a cloud so large that the leaf count overflows 64 bits.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -34,19 +41,23 @@ struct VoxelGridConfig {
   float leaf_size_m = 0.4f;  // paper Sec. IV-B, after Bosse and Zlot 2013
 };
 
-// One non-empty leaf while voxelize runs: one cache line.
+// Runs never span two blocks of this many input points (see the summation order above).
+inline constexpr std::size_t kVoxelBlock = 256;
+
+// One run, or one leaf, while voxelize runs: one cache line.
 struct alignas(64) VoxelLeaf {
   double sums[4];  // x, y, z (m) and intensity, in input order
-  int64_t ijk[3];  // leaf coordinates
+  int64_t ijk[3];  // leaf coordinates (runs only)
   uint32_t count;  // points
 };
 
-// Reusable working memory of voxelize (contents are internal).
+// Reusable working memory of voxelize (contents are internal). Its arrays only grow: the runs and
+// the leaves take 64 bytes per run of the largest cloud seen each (a KITTI scan, 5 points a run:
+// 26 bytes per point in all).
 struct VoxelGridScratch {
-  std::vector<uint64_t> keys, keys_tmp;
+  std::vector<VoxelLeaf> runs, leaves;
+  std::vector<uint64_t> keys, keys_tmp;  // runs' leaf keys, sorted
   std::vector<uint32_t> order, order_tmp;
-  std::vector<VoxelLeaf> leaves;
-  std::vector<uint64_t> table;
 };
 
 // Averages x, y, z and intensity of the points in each leaf; empty in -> empty out.

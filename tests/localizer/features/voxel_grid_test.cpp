@@ -9,6 +9,7 @@
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 
 #include "tests/support/counting_allocator.hpp"
@@ -48,6 +49,67 @@ Cloud reference_voxelize(const Cloud& in, float leaf_size_m) {
   return out;
 }
 
+// Plain reference of the exact summation order (voxel_grid.hpp): runs of consecutive finite
+// points in one leaf, never across a block of kVoxelBlock input points, each summed from 0.0 in
+// input order, then added to their leaf in input order. Its output must equal ours bit for bit.
+Cloud reference_by_runs(const Cloud& in, float leaf_size_m) {
+  const double leaf = leaf_size_m;
+  using Key = std::tuple<int64_t, int64_t, int64_t>;  // (k, j, i): the output order
+  std::map<Key, Sum> leaves;
+  for (std::size_t begin = 0; begin < in.size(); begin += kVoxelBlock) {
+    const std::size_t end = std::min(in.size(), begin + kVoxelBlock);
+    bool open = false;
+    Key key;
+    Sum run;
+    const auto close = [&] {
+      if (!open) return;
+      Sum& s = leaves[key];
+      s.x += run.x;
+      s.y += run.y;
+      s.z += run.z;
+      s.i += run.i;
+      s.n += run.n;
+    };
+    for (std::size_t p = begin; p < end; ++p) {
+      if (!std::isfinite(in.x[p]) || !std::isfinite(in.y[p]) || !std::isfinite(in.z[p]) ||
+          !std::isfinite(in.intensity[p])) {
+        continue;
+      }
+      const Key here{static_cast<int64_t>(std::floor(in.z[p] / leaf)),
+                     static_cast<int64_t>(std::floor(in.y[p] / leaf)),
+                     static_cast<int64_t>(std::floor(in.x[p] / leaf))};
+      if (!open || here != key) {
+        close();
+        open = true;
+        key = here;
+        run = Sum{};
+      }
+      run.x += in.x[p];
+      run.y += in.y[p];
+      run.z += in.z[p];
+      run.i += in.intensity[p];
+      ++run.n;
+    }
+    close();
+  }
+  Cloud out;
+  for (const auto& [k, s] : leaves) {
+    out.push_back(static_cast<float>(s.x / s.n), static_cast<float>(s.y / s.n),
+                  static_cast<float>(s.z / s.n), static_cast<float>(s.i / s.n));
+  }
+  return out;
+}
+
+void expect_bit_equal(const Cloud& ours, const Cloud& ref, const std::string& what) {
+  ASSERT_EQ(ours.size(), ref.size()) << what;
+  for (std::size_t l = 0; l < ref.size(); ++l) {
+    ASSERT_EQ(ours.x[l], ref.x[l]) << what << ", voxel " << l;
+    ASSERT_EQ(ours.y[l], ref.y[l]) << what << ", voxel " << l;
+    ASSERT_EQ(ours.z[l], ref.z[l]) << what << ", voxel " << l;
+    ASSERT_EQ(ours.intensity[l], ref.intensity[l]) << what << ", voxel " << l;
+  }
+}
+
 void expect_same(const Cloud& ours, const Cloud& ref, float tol) {
   ASSERT_EQ(ours.size(), ref.size());
   for (std::size_t i = 0; i < ref.size(); ++i) {
@@ -84,6 +146,75 @@ TEST(Voxelize, MatchesMapReferenceIncludingNegativeAndFaceCoordinates) {
   const Cloud ref = reference_voxelize(in, 0.4f);
   EXPECT_GT(ref.size(), 10000u);
   expect_same(out, ref, 1e-5f);
+}
+
+// The same bits as the plain run reference for every kind of block: scan-like runs (voxelize's
+// SSE2 path), and blocks it must leave to its point-by-point path (a NaN or inf in any field,
+// leaves beyond 2^30 from the origin, or more than 2^20 leaves apart within a block), at sizes
+// around the block length, with exact zeros and points on leaf faces.
+TEST(Voxelize, MatchesTheRunReferenceBitForBit) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  std::uniform_int_distribution<int> face(-40, 40);
+  // A scan-like sweep: consecutive points 1-20 cm apart, so runs of several points.
+  const auto sweep = [&](std::size_t n, float offset) {
+    Cloud c;
+    float angle = 0.0f;
+    for (std::size_t p = 0; p < n; ++p) {
+      angle += 0.002f + 0.02f * unit(rng);
+      const float range = 5.0f + 30.0f * unit(rng) * unit(rng);
+      c.push_back(offset + range * std::cos(angle), range * std::sin(angle),
+                  -1.7f + 0.3f * unit(rng), unit(rng));
+      if (p % 7 == 0) c.x.back() = static_cast<float>(face(rng)) * 0.4f;  // on a face
+      if (p % 11 == 0) c.z.back() = 0.0f;
+    }
+    return c;
+  };
+  for (const std::size_t n : {1u, 2u, 255u, 256u, 257u, 511u, 4099u}) {
+    for (const float leaf : {0.4f, 0.1f, 0.001f}) {
+      const Cloud plain = sweep(n, 0.0f);
+      Cloud out;
+      voxelize(plain, {.leaf_size_m = leaf}, out);
+      expect_bit_equal(out, reference_by_runs(plain, leaf),
+                       "sweep n " + std::to_string(n) + " leaf " + std::to_string(leaf));
+
+      Cloud broken = plain;  // every kind of point the SSE2 path refuses, spread over blocks
+      for (std::size_t p = 3; p < n; p += 97) {
+        switch ((p / 97) % 6) {
+          case 0:
+            broken.x[p] = nan;
+            break;
+          case 1:
+            broken.y[p] = -inf;
+            break;
+          case 2:
+            broken.intensity[p] = inf;
+            break;
+          case 3:
+            broken.intensity[p] = nan;
+            break;
+          case 4:
+            broken.x[p] = 3.0e6f;
+            break;  // beyond 2^30 leaves of 1 mm
+          default:
+            broken.y[p] = -2.0e3f;
+            break;  // beyond 2^20 leaves of 1 mm from the others
+        }
+      }
+      voxelize(broken, {.leaf_size_m = leaf}, out);
+      expect_bit_equal(out, reference_by_runs(broken, leaf),
+                       "broken n " + std::to_string(n) + " leaf " + std::to_string(leaf));
+    }
+  }
+  // A block whose first point is far (beyond 2^30 leaves) and the rest near, and the reverse.
+  Cloud far = sweep(600, 0.0f);
+  far.x[0] = 2.0e6f;
+  far.x[300] = -2.0e6f;
+  Cloud out;
+  voxelize(far, {.leaf_size_m = 0.001f}, out);
+  expect_bit_equal(out, reference_by_runs(far, 0.001f), "far first points");
 }
 
 TEST(Voxelize, PointsOnALeafFaceBelongToTheUpperLeaf) {
