@@ -258,7 +258,13 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
       "stream " + scan(kScans[0]).string() + " " + scan(kScans[1]).string() + " --lidar-port " +
       lidar + " --encoder-port " + encoder + " --position-port " + position);
   EXPECT_EQ(stream.exit_code, 0) << stream.out;
-  usleep(1'500'000);  // the last scan's localization
+  // Both scans' localizations, then the stop. Not a fixed wait: under ThreadSanitizer the first
+  // scan's live localization once took 8.2 s, and a stop while it runs drops the queued second
+  // scan (dropped_at_stop): a 1.5 s wait failed that way in CI.
+  for (int i = 0; i < 1200 && lines_with(read_text(dir / "run.out"), "\"scan\": ").size() < 2;
+       ++i) {
+    usleep(100'000);  // up to 120 s
+  }
   ASSERT_EQ(::kill(run, SIGINT), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(run, &status, 0), run);
