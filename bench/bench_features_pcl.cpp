@@ -7,8 +7,7 @@
 // Fairness: PCL's compute() builds its k-d tree every call, so our timings include building our
 // NeighborSearch too; both get the same radius, the same normals and the same keypoints, and
 // ISS runs with PCL's algorithm (density_radius_m = 0, min_l3_over_l1 = 0).
-// Usage: bench_features_pcl [--repeats N] [--scan FILE] [--only TEXT] [--threads 1|2] (--help)
-// (--only: the stages whose name contains TEXT; --threads: only that thread count, for profiling)
+// Options: bench_features_pcl --help.
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>

@@ -25,14 +25,18 @@ constexpr std::size_t kRadixSize = std::size_t{1} << kRadixBits;
   throw std::invalid_argument(
       "voxelize: coordinates too large for leaf_size_m (leaf index beyond 4e18)");
 }
-// floor(v / leaf) within int64: a truncation corrected for negative quotients (std::floor is a
-// library call without SSE4.1).
+// floor(q) for a finite |q| < 4e18: a truncation corrected for negative quotients (std::floor is
+// a library call without SSE4.1); branch-free, as signs are random.
+inline int64_t floor_of(double q) {
+  const auto t = static_cast<int64_t>(q);
+  return t - static_cast<int64_t>(static_cast<double>(t) > q);
+}
+// floor(v / leaf) within int64.
 inline int64_t leaf_of(float v, double leaf) {
   constexpr double kMaxLeafCoordinate = 4.0e18;
   const double q = static_cast<double>(v) / leaf;
   if (std::fabs(q) > kMaxLeafCoordinate) throw_too_large();
-  const auto t = static_cast<int64_t>(q);
-  return t - static_cast<int64_t>(static_cast<double>(t) > q);  // branch-free: signs are random
+  return floor_of(q);
 }
 
 // Stable LSD radix sort of (keys, order) by key, `bits` significant key bits. The result ends in
@@ -116,11 +120,7 @@ struct FastBlock {
     return kNotFast;
   }
   uint32_t base[3];  // the first point's leaf minus 2^20, in two's complement
-  for (int a = 0; a < 3; ++a) {
-    const auto t = static_cast<int32_t>(q0[a]);
-    base[a] =
-        static_cast<uint32_t>(t - static_cast<int32_t>(static_cast<double>(t) > q0[a])) - kHalf;
-  }
+  for (int a = 0; a < 3; ++a) base[a] = static_cast<uint32_t>(floor_of(q0[a])) - kHalf;
 
   const __m128d vleaf = _mm_set1_pd(leaf);
   const __m128i vbase[3] = {_mm_set1_epi32(static_cast<int32_t>(base[0])),
@@ -341,9 +341,9 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
 #if defined(__SSE2__)
     // The four means two per division (the same IEEE quotients).
     alignas(16) float mean[4];
-    const __m128d points_d = _mm_set1_pd(count);
-    const __m128 xy = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum), points_d));
-    const __m128 zi = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum + 2), points_d));
+    const __m128d points = _mm_set1_pd(count);
+    const __m128 xy = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum), points));
+    const __m128 zi = _mm_cvtpd_ps(_mm_div_pd(_mm_load_pd(sum + 2), points));
     _mm_store_ps(mean, _mm_movelh_ps(xy, zi));
     out.x[o] = mean[0];
     out.y[o] = mean[1];

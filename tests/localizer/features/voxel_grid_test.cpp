@@ -20,27 +20,31 @@ namespace {
 struct Sum {
   double x = 0, y = 0, z = 0, i = 0;
   int n = 0;
+
+  void add(const Sum& o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+    i += o.i;
+    n += o.n;
+  }
 };
 
-// Plain reference: a std::map keyed (k, j, i), which iterates in the documented output order.
-Cloud reference_voxelize(const Cloud& in, float leaf_size_m) {
-  const double leaf = leaf_size_m;  // the leaf is the float the caller gave
-  std::map<std::tuple<int64_t, int64_t, int64_t>, Sum> leaves;
-  for (std::size_t p = 0; p < in.size(); ++p) {
-    if (!std::isfinite(in.x[p]) || !std::isfinite(in.y[p]) || !std::isfinite(in.z[p]) ||
-        !std::isfinite(in.intensity[p])) {
-      continue;
-    }
-    const auto key = std::make_tuple(static_cast<int64_t>(std::floor(in.z[p] / leaf)),
-                                     static_cast<int64_t>(std::floor(in.y[p] / leaf)),
-                                     static_cast<int64_t>(std::floor(in.x[p] / leaf)));
-    Sum& s = leaves[key];
-    s.x += in.x[p];
-    s.y += in.y[p];
-    s.z += in.z[p];
-    s.i += in.intensity[p];
-    ++s.n;
-  }
+// Both references: which points count, their leaf key (k, j, i: the output order), and the means.
+using LeafKey = std::tuple<int64_t, int64_t, int64_t>;
+bool finite_point(const Cloud& in, std::size_t p) {
+  return std::isfinite(in.x[p]) && std::isfinite(in.y[p]) && std::isfinite(in.z[p]) &&
+         std::isfinite(in.intensity[p]);
+}
+LeafKey leaf_key(const Cloud& in, std::size_t p, double leaf) {
+  return {static_cast<int64_t>(std::floor(in.z[p] / leaf)),
+          static_cast<int64_t>(std::floor(in.y[p] / leaf)),
+          static_cast<int64_t>(std::floor(in.x[p] / leaf))};
+}
+Sum point_sum(const Cloud& in, std::size_t p) {
+  return {in.x[p], in.y[p], in.z[p], in.intensity[p], 1};
+}
+Cloud means(const std::map<LeafKey, Sum>& leaves) {
   Cloud out;
   for (const auto& [key, s] : leaves) {
     out.push_back(static_cast<float>(s.x / s.n), static_cast<float>(s.y / s.n),
@@ -49,55 +53,41 @@ Cloud reference_voxelize(const Cloud& in, float leaf_size_m) {
   return out;
 }
 
+// Plain reference: a std::map keyed (k, j, i), which iterates in the documented output order.
+Cloud reference_voxelize(const Cloud& in, float leaf_size_m) {
+  const double leaf = leaf_size_m;  // the leaf is the float the caller gave
+  std::map<LeafKey, Sum> leaves;
+  for (std::size_t p = 0; p < in.size(); ++p) {
+    if (finite_point(in, p)) leaves[leaf_key(in, p, leaf)].add(point_sum(in, p));
+  }
+  return means(leaves);
+}
+
 // Plain reference of the exact summation order (voxel_grid.hpp): runs of consecutive finite
 // points in one leaf, never across a block of kVoxelBlock input points, each summed from 0.0 in
 // input order, then added to their leaf in input order. Its output must equal ours bit for bit.
 Cloud reference_by_runs(const Cloud& in, float leaf_size_m) {
   const double leaf = leaf_size_m;
-  using Key = std::tuple<int64_t, int64_t, int64_t>;  // (k, j, i): the output order
-  std::map<Key, Sum> leaves;
+  std::map<LeafKey, Sum> leaves;
   for (std::size_t begin = 0; begin < in.size(); begin += kVoxelBlock) {
     const std::size_t end = std::min(in.size(), begin + kVoxelBlock);
     bool open = false;
-    Key key;
+    LeafKey key;
     Sum run;
-    const auto close = [&] {
-      if (!open) return;
-      Sum& s = leaves[key];
-      s.x += run.x;
-      s.y += run.y;
-      s.z += run.z;
-      s.i += run.i;
-      s.n += run.n;
-    };
     for (std::size_t p = begin; p < end; ++p) {
-      if (!std::isfinite(in.x[p]) || !std::isfinite(in.y[p]) || !std::isfinite(in.z[p]) ||
-          !std::isfinite(in.intensity[p])) {
-        continue;
-      }
-      const Key here{static_cast<int64_t>(std::floor(in.z[p] / leaf)),
-                     static_cast<int64_t>(std::floor(in.y[p] / leaf)),
-                     static_cast<int64_t>(std::floor(in.x[p] / leaf))};
+      if (!finite_point(in, p)) continue;
+      const LeafKey here = leaf_key(in, p, leaf);
       if (!open || here != key) {
-        close();
+        if (open) leaves[key].add(run);
         open = true;
         key = here;
         run = Sum{};
       }
-      run.x += in.x[p];
-      run.y += in.y[p];
-      run.z += in.z[p];
-      run.i += in.intensity[p];
-      ++run.n;
+      run.add(point_sum(in, p));
     }
-    close();
+    if (open) leaves[key].add(run);
   }
-  Cloud out;
-  for (const auto& [k, s] : leaves) {
-    out.push_back(static_cast<float>(s.x / s.n), static_cast<float>(s.y / s.n),
-                  static_cast<float>(s.z / s.n), static_cast<float>(s.i / s.n));
-  }
-  return out;
+  return means(leaves);
 }
 
 void expect_bit_equal(const Cloud& ours, const Cloud& ref, const std::string& what) {
