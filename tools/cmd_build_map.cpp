@@ -17,11 +17,13 @@
 #include "config/mount_yaml.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/place_db/place_db.hpp"
+#include "localizer/places/path_places.hpp"
 #include "platform/clock.hpp"
 #include "platform/worker_pool.hpp"
 #include "tools/cloud_files.hpp"
 #include "tools/commands.hpp"
 #include "tools/map_inputs.hpp"
+#include "tools/posed_clouds.hpp"
 
 namespace ishot::tools {
 
@@ -31,9 +33,10 @@ namespace fs = std::filesystem;
 
 struct Options {
   std::string recording, mount, trajectory, intensity;
-  std::string clouds, poses, cloud_format = "kitti", pose_format = "kitti", kitti_calib;
-  std::string frame_ids, only;
-  float intensity_scale = 0.0f;  // 0: by source (100 raw VLP-16, 1 for KITTI reflectance)
+  PosedCloudOptions clouds;
+  CloudFormatOptions format;
+  localizer::PathPlaceConfig path;  // --place-spacing-m, --place-window-m
+  float intensity_scale = 0.0f;     // 0: from the map's own intensities
   std::string out;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 };
@@ -46,32 +49,12 @@ void progress(std::size_t done, std::size_t total) {
   if (done == total) std::fprintf(stderr, "\n");
 }
 
-// "0,94,198" -> {0, 94, 198}
-std::vector<long> parse_list(const std::string& text) {
-  std::vector<long> out;
-  std::stringstream s(text);
-  for (std::string item; std::getline(s, item, ',');) {
-    if (item.empty()) continue;
-    try {
-      std::size_t used = 0;
-      out.push_back(std::stol(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw ToolInputError("--only: " + item + " is not a frame number");
-    }
-  }
-  return out;
-}
-
-std::optional<long> stem_number(const fs::path& p) {
-  const std::string stem = p.stem().string();
-  if (stem.empty() || !std::all_of(stem.begin(), stem.end(), ::isdigit)) return std::nullopt;
-  return std::stol(stem);
-}
+// Each cloud is cut at this range around its own sensor (paper Sec. IV-B).
+constexpr float kCloudRangeM = 40.0f;
 
 void run(const Options& o) {
   const bool from_recording = !o.recording.empty();
-  if (from_recording == !o.clouds.empty()) {
+  if (from_recording == !o.clouds.clouds.empty()) {
     throw ToolInputError("give either --recording DIR or --clouds DIR with --poses FILE");
   }
   if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
@@ -125,94 +108,50 @@ void run(const Options& o) {
     return;
   }
 
-  // --- Posed clouds: one place per cloud, in its pose's frame moved into the world.
+  // --- Posed clouds: places along the clouds' path (one cloud each with a window of 0).
   if (lut) throw ToolInputError("--intensity applies to recordings (per-beam LUT), not --clouds");
-  if (o.poses.empty()) throw ToolInputError("--clouds needs --poses FILE");
-  const CloudFormat cloud_format = parse_cloud_format(o.cloud_format);
-  const PoseFormat pose_format = parse_pose_format(o.pose_format);
-  require_file(o.poses, "--poses");
-  std::vector<fs::path> files = list_clouds(o.clouds, cloud_format);
-  std::vector<FilePose> poses = read_poses(o.poses, pose_format);
-  Eigen::Isometry3d T_pose_sensor = Eigen::Isometry3d::Identity();
-  if (!o.kitti_calib.empty()) {
-    require_file(o.kitti_calib, "--kitti-calib");
-    T_pose_sensor = read_kitti_calib(o.kitti_calib);
-  } else if (pose_format == PoseFormat::kKitti) {
-    std::fprintf(stderr,
-                 "build-map: warning: KITTI poses are cam0's; without --kitti-calib calib.txt the "
-                 "clouds are placed as if the LiDAR were the camera\n");
-  }
-  // Pair clouds and poses: by --frame-ids (one id per pose line) or in sorted order.
-  std::vector<std::pair<fs::path, FilePose>> pairs;
-  if (!o.frame_ids.empty()) {
-    require_file(o.frame_ids, "--frame-ids");
-    std::ifstream ids(o.frame_ids);
-    std::vector<long> id_of_line;
-    for (std::string line; std::getline(ids, line);) {
-      if (!line.empty()) id_of_line.push_back(std::stol(line));
-    }
-    if (id_of_line.size() != poses.size()) {
-      throw ToolInputError("--frame-ids has " + std::to_string(id_of_line.size()) + " ids for " +
-                           std::to_string(poses.size()) + " poses");
-    }
-    for (const fs::path& f : files) {
-      const auto n = stem_number(f);
-      const auto it = n ? std::find(id_of_line.begin(), id_of_line.end(), *n) : id_of_line.end();
-      if (it == id_of_line.end()) {
-        throw ToolInputError(f.string() + ": no pose line for this frame in --frame-ids");
-      }
-      pairs.emplace_back(f, poses[static_cast<std::size_t>(it - id_of_line.begin())]);
-    }
-  } else {
-    if (files.size() != poses.size()) {
-      throw ToolInputError("--clouds has " + std::to_string(files.size()) + " clouds but --poses " +
-                           std::to_string(poses.size()) + " poses (or give --frame-ids)");
-    }
-    for (std::size_t i = 0; i < files.size(); ++i) pairs.emplace_back(files[i], poses[i]);
-  }
-  if (!o.only.empty()) {
-    const std::vector<long> keep = parse_list(o.only);
-    std::erase_if(pairs, [&](const auto& p) {
-      const auto n = stem_number(p.first);
-      return !n || std::find(keep.begin(), keep.end(), *n) == keep.end();
-    });
-    if (pairs.size() != keep.size()) {
-      throw ToolInputError("--only: " + std::to_string(keep.size()) + " frames asked, " +
-                           std::to_string(pairs.size()) + " found in --clouds");
-    }
-  }
+  const std::vector<PosedCloudFile> clouds = list_posed_clouds(o.clouds, o.format, "");
+  const CloudFormat cloud_format = parse_cloud_format(o.format.cloud_format);
+  std::vector<Eigen::Vector3d> positions;
+  for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
+  const std::vector<localizer::PathPlace> plan = localizer::plan_path_places(positions, o.path);
   config.features.ishot.intensity_scale =
       o.intensity_scale > 0.0f ? o.intensity_scale
                                : (cloud_format == CloudFormat::kKitti ? 1.0f : 100.0f);
-  config.features.max_range_m = 40.0f;  // per cloud, around its sensor (paper Sec. IV-B)
+  // One cloud per place: the 40 m cut around its sensor is the place's own (prepare_cloud).
+  // Merged clouds are cut around each one's own sensor here, as a recording's points are.
+  const bool merged = o.path.window_m > 0.0f;
+  config.features.max_range_m = merged ? 0.0f : kCloudRangeM;
   localizer::MapBuilder builder(config);
-  builder.add_metadata("source", o.clouds);
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const auto& [file, pose] = pairs[i];
-    const localizer::Cloud sensor = read_cloud(file, cloud_format);
-    const Eigen::Isometry3d T_world_sensor = pose.T * T_pose_sensor;
-    const Eigen::Isometry3f T = T_world_sensor.cast<float>();
+  builder.add_metadata("source", o.clouds.clouds);
+  for (std::size_t i = 0; i < plan.size(); ++i) {
+    const PosedCloudFile& centre = clouds[plan[i].centre];
     localizer::Place place;
-    const auto n = stem_number(file);
-    place.id = static_cast<uint32_t>(n ? *n : static_cast<long>(i));
+    place.id = static_cast<uint32_t>(centre.frame >= 0 ? centre.frame : static_cast<long>(i));
     if (i > 0 && place.id <= builder.db().place_id.back())
       place.id = builder.db().place_id.back() + 1;
-    place.center_t_ns = static_cast<int64_t>(std::llround(pose.t_s * 1e9));
-    place.T_world_base = T_world_sensor;
-    place.cloud.reserve(sensor.size());
-    for (std::size_t k = 0; k < sensor.size(); ++k) {
-      const Eigen::Vector3f p = T * sensor.point(k);
-      place.cloud.push_back(p.x(), p.y(), p.z(), sensor.intensity[k]);
+    place.center_t_ns = static_cast<int64_t>(std::llround(centre.t_s * 1e9));
+    place.T_world_base = centre.T_world_sensor;
+    for (std::size_t member : plan[i].members) {
+      const localizer::Cloud sensor = read_cloud(clouds[member].file, cloud_format);
+      const Eigen::Isometry3f T = clouds[member].T_world_sensor.cast<float>();
+      place.cloud.reserve(place.cloud.size() + sensor.size());
+      for (std::size_t k = 0; k < sensor.size(); ++k) {
+        const Eigen::Vector3f p_sensor = sensor.point(k);
+        if (merged && !(p_sensor.squaredNorm() <= kCloudRangeM * kCloudRangeM)) continue;
+        const Eigen::Vector3f p = T * p_sensor;
+        place.cloud.push_back(p.x(), p.y(), p.z(), sensor.intensity[k]);
+      }
     }
-    builder.add_place(place, T.translation(), pool);
-    progress(i + 1, pairs.size());
+    builder.add_place(place, centre.T_world_sensor.translation().cast<float>(), pool);
+    progress(i + 1, plan.size());
   }
   write_place_db(builder.db(), o.out);
   const auto& s = builder.stats();
   std::printf(
       "build-map: %zu places from %zu clouds, %zu voxels, %zu keypoints (%zu ISHOT ok, %zu SHOT "
       "ok); prepare %.1f s, describe %.1f s, total %.1f s; %s (%llu bytes)\n",
-      s.places, pairs.size(), s.voxels, s.keypoints, s.ishot_ok, s.shot_ok, s.prepare_s,
+      s.places, clouds.size(), s.voxels, s.keypoints, s.ishot_ok, s.shot_ok, s.prepare_s,
       s.describe_s, static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9, o.out.c_str(),
       static_cast<unsigned long long>(fs::file_size(o.out)));
 }
@@ -236,19 +175,17 @@ void add_build_map_command(CLI::App& app) {
   cmd->add_option("--intensity", o->intensity,
                   "Intensity LUT YAML (ishot calibrate-intensity): ISHOT-C on calibrated "
                   "intensity; without it ISHOT on raw intensity");
-  cmd->add_option("--clouds", o->clouds, "Folder of clouds (one place each), sorted by name");
-  cmd->add_option("--poses", o->poses, "Poses of the clouds, one line each");
-  cmd->add_option("--cloud-format", o->cloud_format, "kitti (.bin), pcd or ply")
+  add_posed_cloud_options(*cmd, o->clouds, "");
+  add_cloud_format_options(*cmd, o->format);
+  cmd->add_option("--place-spacing-m", o->path.spacing_m,
+                  "--clouds: path distance between place centres [m] (with --place-window-m > 0)")
+      ->check(CLI::Range(0.1, 1000.0))
       ->capture_default_str();
-  cmd->add_option("--pose-format", o->pose_format,
-                  "kitti (12 values [R|t]) or tum (t x y z qx qy qz qw)")
+  cmd->add_option("--place-window-m", o->path.window_m,
+                  "--clouds: each place merges the clouds within this path distance of its centre "
+                  "[m], each cut at 40 m around its own sensor; 0 = one place per cloud")
+      ->check(CLI::Range(0.0, 1000.0))
       ->capture_default_str();
-  cmd->add_option("--kitti-calib", o->kitti_calib,
-                  "KITTI calib.txt: its Tr (velodyne -> cam0) turns cam0 poses into LiDAR poses");
-  cmd->add_option("--frame-ids", o->frame_ids,
-                  "Frame number of each pose line (KITTI real-scans: frame_ids.txt); clouds are "
-                  "matched by their file name's number");
-  cmd->add_option("--only", o->only, "Comma-separated frame numbers to use (e.g. 0,94,198)");
   cmd->add_option("--intensity-scale", o->intensity_scale,
                   "ISHOT intensity difference mapped to the last bin [intensity units] "
                   "(default: 100 raw VLP-16, 1 for KITTI reflectance)");

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -19,6 +20,7 @@
 #include "localizer/baselines/delight.hpp"
 #include "localizer/baselines/gestalt_voting.hpp"
 #include "localizer/baselines/shot_global.hpp"
+#include "localizer/eval/map_coverage.hpp"
 #include "platform/clock.hpp"
 #include "platform/worker_pool.hpp"
 #include "report/bar_chart.hpp"
@@ -26,6 +28,7 @@
 #include "tools/commands.hpp"
 #include "tools/localize_setup.hpp"
 #include "tools/map_inputs.hpp"
+#include "tools/posed_clouds.hpp"
 #include "tools/replay_options.hpp"
 
 namespace ishot::tools {
@@ -37,6 +40,9 @@ namespace fs = std::filesystem;
 struct Options {
   std::string db, model, intensity, out;
   std::vector<std::string> scans;
+  PosedCloudOptions query;  // --query-clouds, --query-poses, --query-frame-ids, --query-only
+  CloudFormatOptions format;
+  std::string query_name;  // the cloud queries' set key (default: the folder's name)
   double success_radius_m = 3.0;
   uint64_t seed = 1;
   LocalizeOptions localize;  // --xi, --max-candidates
@@ -95,13 +101,36 @@ class NearestPlacesVoter final : public localizer::PlaceVoter {
   bool voted_ = false;
 };
 
+// One query with its ground truth: a static scan of a recorded set, or a posed cloud.
+struct Query {
+  std::string set;
+  int scan = 0;  // the scan's number in its set, or the cloud's frame number
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+  std::function<ScanCloud()> load;
+};
+
 struct ScanResult {
   std::string pipeline, set;
   int scan = 0;
   localizer::LocalizeResult r;
   double translation_error_m = 0, rotation_error_deg = 0;
+  double coverage = NAN;  // share of the scan's points the map has seen (MapCoverage)
   bool success = false;  // localized and within success_radius_m
+  bool wrong = false;    // localized, but farther than success_radius_m from the truth
 };
+
+// The coverage bins of the results (MapCoverage): [min, max) shares, the top one closed.
+struct CoverageBin {
+  const char* name;
+  double min, max;
+};
+constexpr std::array<CoverageBin, 4> kCoverageBins{{{">=90%", 0.9, 1.01},
+                                                     {"70-90%", 0.7, 0.9},
+                                                     {"50-70%", 0.5, 0.7},
+                                                     {"<50%", -1.0, 0.5}}};
+bool in_bin(const ScanResult& s, const CoverageBin& b) {
+  return s.coverage >= b.min && s.coverage < b.max;
+}
 
 std::string number(double v) {
   if (!std::isfinite(v)) return "null";
@@ -117,13 +146,34 @@ double median(std::vector<double> v) {
   return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
+// ", \"coverage\": {BIN: {scans, success_rate, wrong_poses}, ...}" over the scans whose coverage
+// is known (empty when none is).
+std::string coverage_json(const std::vector<const ScanResult*>& rs) {
+  std::string j;
+  for (const CoverageBin& b : kCoverageBins) {
+    std::size_t n = 0, ok = 0, wrong = 0;
+    for (const ScanResult* s : rs) {
+      if (!in_bin(*s, b)) continue;
+      ++n;
+      ok += s->success ? 1 : 0;
+      wrong += s->wrong ? 1 : 0;
+    }
+    j += std::string(j.empty() ? "" : ", ") + json_string(b.name) + ": {\"scans\": " +
+         std::to_string(n) + ", \"success_rate\": " +
+         number(n == 0 ? NAN : static_cast<double>(ok) / static_cast<double>(n)) +
+         ", \"wrong_poses\": " + std::to_string(wrong) + "}";
+  }
+  return ", \"coverage\": {" + j + "}";
+}
+
 // {success_rate, mean_s, median_s, median_translation_error_m, median_rotation_error_deg}; the
 // errors are medians over the successful scans (null when none).
 std::string summary_json(const std::vector<const ScanResult*>& rs) {
   std::vector<double> time_s, t_err, r_err;
-  std::size_t ok = 0;
+  std::size_t ok = 0, wrong = 0;
   for (const ScanResult* s : rs) {
     time_s.push_back(s->r.time_ms.total * 1e-3);
+    if (s->wrong) ++wrong;
     if (s->success) {
       ++ok;
       t_err.push_back(s->translation_error_m);
@@ -138,12 +188,13 @@ std::string summary_json(const std::vector<const ScanResult*>& rs) {
          ", \"mean_s\": " + number(mean) + ", \"median_s\": " + number(median(time_s)) +
          ", \"median_translation_error_m\": " + number(median(t_err)) +
          ", \"median_rotation_error_deg\": " + number(median(r_err)) +
-         ", \"scans\": " + std::to_string(rs.size()) + "}";
+         ", \"wrong_poses\": " + std::to_string(wrong) +
+         ", \"scans\": " + std::to_string(rs.size()) + coverage_json(rs) + "}";
 }
 
 // RESULTS_DIR/profile.png, the paper's Fig. 8 (profiled performance in ms) per scan set: one bar
 // per set and one for all scans, each segment a stage's mean localize() time over those scans.
-void write_profile_png(const fs::path& path, const std::vector<ScanSet>& sets,
+void write_profile_png(const fs::path& path, const std::vector<std::string>& sets,
                        const std::vector<ScanResult>& results) {
   using Ms = localizer::StageTimesMs;
   constexpr std::array<std::pair<const char*, double Ms::*>, 6> kStages{
@@ -172,7 +223,7 @@ void write_profile_png(const fs::path& path, const std::vector<ScanSet>& sets,
     for (double& v : row.values) v /= static_cast<double>(n);
     rows.push_back(std::move(row));
   };
-  for (const ScanSet& set : sets) add_row(set.name, &set.name);
+  for (const std::string& set : sets) add_row(set, &set);
   add_row("overall", nullptr);
   if (rows.empty()) return;
   report::BarChartConfig chart;
@@ -188,7 +239,7 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
   csv << "set,scan,success,status,place_id,probability,translation_error_m,rotation_error_deg,"
          "icp_residual_m2,icp_fitness_m2,keypoints,described,decided,candidates,prepare_ms,"
          "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms,icp_inlier_ratio,grouping_"
-         "inliers,dense_fallback,searched\n";
+         "inliers,dense_fallback,searched,coverage,wrong\n";
   for (const ScanResult* r : results) {
     const ScanResult& s = *r;
     const auto& m = s.r.time_ms;
@@ -199,7 +250,8 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
         << (s.r.decided ? 1 : 0) << ',' << s.r.candidates_tried << ',' << m.prepare << ','
         << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify << ',' << m.icp << ','
         << m.total << ',' << s.r.icp_inlier_ratio << ',' << s.r.grouping_inliers << ','
-        << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << '\n';
+        << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << ',' << s.coverage
+        << ',' << (s.wrong ? 1 : 0) << '\n';
   }
   if (!csv) throw std::runtime_error(path.string() + ": cannot write");
 }
@@ -218,17 +270,6 @@ void run(const Options& o) {
     pipelines.push_back(p);
   }
   if (pipelines.empty()) throw ToolInputError("--pipelines: give at least one");
-  std::vector<ScanSet> sets;
-  for (const std::string& s : o.scans) {
-    ScanSet set = read_scan_set(s, "--scans");
-    for (const ScanSet& other : sets) {
-      if (other.name == set.name) {
-        throw ToolInputError("--scans: two sets named " + set.name +
-                             " (the folder name is the result key)");
-      }
-    }
-    sets.push_back(std::move(set));
-  }
   if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
   if (!(o.success_radius_m > 0.0)) throw ToolInputError("--success-radius-m must be > 0");
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-evl", -1});
@@ -239,6 +280,44 @@ void run(const Options& o) {
   voter_config.xi = o.localize.xi;
   LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
   const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+  if (o.scans.empty() && o.query.clouds.empty()) {
+    throw ToolInputError("give --scans DIR... and/or --query-clouds DIR with --query-poses FILE");
+  }
+  std::vector<std::string> sets;  // set keys, in the order given
+  const auto add_set = [&sets](const std::string& name, const std::string& option) {
+    if (std::find(sets.begin(), sets.end(), name) != sets.end()) {
+      throw ToolInputError(option + ": two sets named " + name +
+                           " (the folder name is the result key)");
+    }
+    sets.push_back(name);
+  };
+  std::vector<Query> queries;
+  for (const std::string& s : o.scans) {
+    const ScanSet set = read_scan_set(s, "--scans");
+    add_set(set.name, "--scans");
+    for (const GroundTruthScan& g : set.scans) {
+      queries.push_back({set.name, g.scan, g.T_world_base, [set, g, &lut] {
+                           return assemble_scan_cloud(set.pcap(g),
+                                                      config::read_mount_yaml(set.mount(g)),
+                                                      lut ? &*lut : nullptr);
+                         }});
+    }
+  }
+  if (!o.query.clouds.empty()) {
+    if (lut) throw ToolInputError("--intensity applies to recordings, not --query-clouds");
+    const std::string name =
+        o.query_name.empty() ? fs::path(o.query.clouds).lexically_normal().filename().string()
+                             : o.query_name;
+    add_set(name.empty() ? "clouds" : name, "--query-clouds");
+    const CloudFormat format = parse_cloud_format(o.format.cloud_format);
+    for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
+      queries.push_back({sets.back(), static_cast<int>(c.frame), c.T_world_sensor, [c, format] {
+                           ScanCloud scan;
+                           scan.cloud = read_cloud(c.file, format);  // sensor frame = base
+                           return scan;
+                         }});
+    }
+  }
   std::unique_ptr<NearestPlacesVoter> nearest;
   if (o.verify_nearest) {
     nearest = std::make_unique<NearestPlacesVoter>(setup.db.view());
@@ -278,48 +357,48 @@ void run(const Options& o) {
   const fs::path out_dir(o.out);
   fs::create_directories(out_dir);
 
+  const localizer::MapCoverage coverage(setup.db.view());
   std::vector<ScanResult> results;
-  for (const ScanSet& set : sets) {
-    for (std::size_t k = 0; k < set.scans.size(); ++k) {
-      const GroundTruthScan& g = set.scans[k];
-      const ScanCloud scan = assemble_scan_cloud(set.pcap(g), config::read_mount_yaml(set.mount(g)),
-                                                 lut ? &*lut : nullptr);
-      if (want_delight && !delight) {
-        // The places' descriptors are centred on their sensor position: the map's place pose
-        // times the mount's sensor offset, which the scan's viewpoint (base frame) is.
-        delight = std::make_unique<localizer::Delight>(setup.db.view(), *setup.localizer,
-                                                       scan.viewpoint, localizer::DelightConfig{});
-      }
-      for (const std::string& p : pipelines) {
-        ScanResult s;
-        s.pipeline = key(p);
-        s.set = set.name;
-        s.scan = g.scan;
-        if (p == "ishot-voting") {
-          if (nearest) nearest->set_truth(g.T_world_base.translation());
-          s.r = setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint,
-                                          pool);
-        } else if (p == "shot-global") {
-          s.r = shot_global->localize(scan.cloud, scan.viewpoint, pool);
-        } else if (p == "gestalt-voting") {
-          s.r = gestalt->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
-        } else {
-          s.r = delight->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
-        }
-        s.translation_error_m =
-            (s.r.T_map_base.translation() - g.T_world_base.translation()).norm();
-        s.rotation_error_deg =
-            Eigen::AngleAxisd(s.r.T_map_base.linear().transpose() * g.T_world_base.linear())
-                .angle() *
-            180.0 / M_PI;
-        s.success = s.r.success && s.translation_error_m <= o.success_radius_m;
-        results.push_back(s);
-      }
-      std::fprintf(stderr, "\reval-localization: %s scan %zu/%zu", set.name.c_str(), k + 1,
-                   set.scans.size());
+  for (std::size_t k = 0; k < queries.size(); ++k) {
+    const Query& g = queries[k];
+    const ScanCloud scan = g.load();
+    const double covered = coverage.of(scan.cloud, scan.viewpoint, g.T_world_base);
+    if (want_delight && !delight) {
+      // The places' descriptors are centred on their sensor position: the map's place pose
+      // times the mount's sensor offset, which the scan's viewpoint (base frame) is.
+      delight = std::make_unique<localizer::Delight>(setup.db.view(), *setup.localizer,
+                                                     scan.viewpoint, localizer::DelightConfig{});
     }
-    std::fprintf(stderr, "\n");
+    for (const std::string& p : pipelines) {
+      ScanResult s;
+      s.pipeline = key(p);
+      s.set = g.set;
+      s.scan = g.scan;
+      s.coverage = covered;
+      if (p == "ishot-voting") {
+        if (nearest) nearest->set_truth(g.T_world_base.translation());
+        s.r = setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint,
+                                        pool);
+      } else if (p == "shot-global") {
+        s.r = shot_global->localize(scan.cloud, scan.viewpoint, pool);
+      } else if (p == "gestalt-voting") {
+        s.r = gestalt->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
+      } else {
+        s.r = delight->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
+      }
+      s.translation_error_m = (s.r.T_map_base.translation() - g.T_world_base.translation()).norm();
+      s.rotation_error_deg =
+          Eigen::AngleAxisd(s.r.T_map_base.linear().transpose() * g.T_world_base.linear())
+              .angle() *
+          180.0 / M_PI;
+      s.success = s.r.success && s.translation_error_m <= o.success_radius_m;
+      s.wrong = s.r.success && !s.success;
+      results.push_back(s);
+    }
+    std::fprintf(stderr, "\reval-localization: %s scan %d (%zu/%zu)", g.set.c_str(), g.scan, k + 1,
+                 queries.size());
   }
+  std::fprintf(stderr, "\n");
 
   // Per pipeline: scans.csv and profile.png for ishot-voting (as before the baselines),
   // scans-NAME.csv and profile-NAME.png for the others; one JSON key each.
@@ -342,8 +421,8 @@ void run(const Options& o) {
                       sets, mine_all);
     j += (q == 0 ? "" : ", ") + json_string(name) + ": {";
     for (std::size_t s = 0; s < sets.size(); ++s) {
-      j += (s == 0 ? "" : ", ") + json_string(sets[s].name) + ": " +
-           summary_json(of(name, &sets[s].name));
+      j += (s == 0 ? "" : ", ") + json_string(sets[s]) + ": " +
+           summary_json(of(name, &sets[s]));
     }
     j += ", \"overall\": " + summary_json(of(name, nullptr)) + "}";
   }
@@ -358,14 +437,15 @@ void run(const Options& o) {
     return;
   }
   // The paper's Table III, one block of rows per pipeline.
-  std::printf("%-14s %-10s %6s %9s %9s %9s %11s %11s\n", "pipeline", "set", "scans", "success",
-              "mean s", "median s", "med. err m", "med. err deg");
+  std::printf("%-14s %-10s %6s %9s %6s %9s %9s %11s %11s\n", "pipeline", "set", "scans",
+              "success", "wrong", "mean s", "median s", "med. err m", "med. err deg");
   const auto row = [](const std::string& pipeline, const std::string& name,
                       const std::vector<const ScanResult*>& rs) {
     std::vector<double> t, te, re;
-    std::size_t ok = 0;
+    std::size_t ok = 0, wrong = 0;
     for (const ScanResult* s : rs) {
       t.push_back(s->r.time_ms.total * 1e-3);
+      wrong += s->wrong ? 1 : 0;
       if (s->success) {
         ++ok;
         te.push_back(s->translation_error_m);
@@ -374,15 +454,34 @@ void run(const Options& o) {
     }
     double mean = 0;
     for (double x : t) mean += x;
-    std::printf("%-14s %-10s %6zu %8.1f%% %9.3f %9.3f %11.3f %11.3f\n", pipeline.c_str(),
+    std::printf("%-14s %-10s %6zu %8.1f%% %6zu %9.3f %9.3f %11.3f %11.3f\n", pipeline.c_str(),
                 name.c_str(), rs.size(),
-                100.0 * static_cast<double>(ok) / static_cast<double>(rs.size()),
+                100.0 * static_cast<double>(ok) / static_cast<double>(rs.size()), wrong,
                 mean / static_cast<double>(t.size()), median(t), median(te), median(re));
   };
   for (const std::string& p : pipelines) {
     const std::string name = key(p);
-    for (const ScanSet& set : sets) row(name, set.name, of(name, &set.name));
+    for (const std::string& set : sets) row(name, set, of(name, &set));
     row(name, "overall", of(name, nullptr));
+  }
+  // Success by how much of each scan the map has seen (all sets together).
+  std::printf("\n%-14s %-10s %6s %9s %6s   (coverage: share of scan points within 0.3 m of the "
+              "map at the true pose)\n",
+              "pipeline", "coverage", "scans", "success", "wrong");
+  for (const std::string& p : pipelines) {
+    const std::string name = key(p);
+    for (const CoverageBin& b : kCoverageBins) {
+      std::size_t n = 0, ok = 0, wrong = 0;
+      for (const ScanResult* s : of(name, nullptr)) {
+        if (!in_bin(*s, b)) continue;
+        ++n;
+        ok += s->success ? 1 : 0;
+        wrong += s->wrong ? 1 : 0;
+      }
+      if (n == 0) continue;
+      std::printf("%-14s %-10s %6zu %8.1f%% %6zu\n", name.c_str(), b.name, n,
+                  100.0 * static_cast<double>(ok) / static_cast<double>(n), wrong);
+    }
   }
 }
 
@@ -394,10 +493,14 @@ void add_eval_localization_command(CLI::App& app) {
       "eval-localization",
       "Place-recognition evaluation (paper Sec. V-C, Table III): every static test scan "
       "localized against the database; success = localized with the pose within 3 m of the "
-      "ground truth; per set and overall: success rate, mean and median time per scan [s] "
+      "ground truth, wrong = localized farther than that; queries: recorded scan sets "
+      "(--scans) and/or posed clouds (--query-clouds with --query-poses); per set and overall: "
+      "success rate, wrong poses, mean and median time per scan [s] "
       "(localize() wall clock, without reading the recording), median translation [m] and "
       "rotation [deg] error of the successes. Writes RESULTS_DIR/results.json and scans.csv "
-      "(per scan, with the per-stage times [ms]) and profile.png (paper Fig. 8: per set and "
+      "(per scan, with the per-stage times [ms] and the scan's coverage: the share of its points "
+      "within 0.3 m of the map's voxels at the true pose; results also binned by coverage) and "
+      "profile.png (paper Fig. 8: per set and "
       "overall, the mean time [ms] of each stage - prepare, describe, match, vote, verify, icp - "
       "as one stacked bar); exit code 2 on bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
@@ -408,8 +511,11 @@ void add_eval_localization_command(CLI::App& app) {
   cmd->add_option("--scans", o->scans,
                   "Scan set folders (scan_NNN.pcap, ground_truth.csv, mount.yaml); the folder "
                   "name is the set's key")
-      ->required()
       ->expected(1, -1);
+  add_posed_cloud_options(*cmd, o->query, "query-");
+  add_cloud_format_options(*cmd, o->format);
+  cmd->add_option("--query-name", o->query_name,
+                  "The cloud queries' set key (default: the --query-clouds folder's name)");
   cmd->add_option("--success-radius-m", o->success_radius_m,
                   "Success: pose within this distance of the ground truth [m] (paper: 3)")
       ->capture_default_str();

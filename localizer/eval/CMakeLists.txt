@@ -3,5 +3,5 @@
 file(GLOB EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 ishot_library(localizer_eval
   SOURCES ${EVAL_SOURCES}
-  DEPS ishot::platform
+  DEPS ishot::platform ishot::localizer_place_db ishot::localizer_features
   PRIVATE_DEPS ishot::report)

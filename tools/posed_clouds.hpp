@@ -1,0 +1,57 @@
+#pragma once
+// Posed cloud sequences from files (maps and queries that are not recordings, e.g. the real scans
+// in ../shared/data/real-scans): a folder of clouds paired with a pose file, either line by line
+// in name order or by a frame-id file (one frame number per pose line, matched to the clouds'
+// file-name numbers), optionally narrowed to some frames. The options are the same for
+// `build-map` (--clouds, --poses, ...) and for the queries of `eval-localization` and
+// `eval-descriptors` (--query-clouds, --query-poses, ...); --cloud-format, --pose-format and
+// --kitti-calib are shared. Every problem throws ToolInputError naming the option.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tools/cloud_files.hpp"
+
+namespace CLI {
+class App;
+}  // namespace CLI
+
+namespace ishot::tools {
+
+struct PosedCloudOptions {
+  std::string clouds, poses, frame_ids, only;  // prefixed options (see add_posed_cloud_options)
+};
+struct CloudFormatOptions {
+  std::string cloud_format = "kitti", pose_format = "kitti", kitti_calib;
+};
+
+// `prefix` "" gives --clouds/--poses/--frame-ids/--only, "query-" gives --query-clouds/...
+void add_posed_cloud_options(CLI::App& cmd, PosedCloudOptions& o, const std::string& prefix);
+void add_cloud_format_options(CLI::App& cmd, CloudFormatOptions& o);
+
+struct PosedCloudFile {
+  std::filesystem::path file;
+  long frame = 0;      // the file name's number, else its position in name order
+  double t_s = 0.0;    // the pose's time (TUM), else its line index
+  Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();  // pose * Tr (KITTI calib)
+};
+
+// The selected clouds with their sensor poses, in name order. `prefix` names the options in
+// messages. Warns on stderr when KITTI (cam0) poses come without --kitti-calib.
+[[nodiscard]] std::vector<PosedCloudFile> list_posed_clouds(const PosedCloudOptions& o,
+                                                            const CloudFormatOptions& f,
+                                                            const std::string& prefix);
+
+// "0,94,198" or ranges "111-175,180": the frames listed. A range keeps the frames found in it;
+// a single number must be found (list_posed_clouds checks).
+struct FrameSelection {
+  std::vector<long> single;
+  std::vector<std::pair<long, long>> ranges;  // inclusive
+  [[nodiscard]] bool contains(long frame) const;
+};
+[[nodiscard]] FrameSelection parse_frame_selection(const std::string& text,
+                                                   const std::string& option);
+
+}  // namespace ishot::tools
