@@ -239,7 +239,7 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
   csv << "set,scan,success,status,place_id,probability,translation_error_m,rotation_error_deg,"
          "icp_residual_m2,icp_fitness_m2,keypoints,described,decided,candidates,prepare_ms,"
          "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms,icp_inlier_ratio,grouping_"
-         "inliers,dense_fallback,searched,coverage,wrong\n";
+         "inliers,dense_fallback,searched,coverage,wrong,free_space_violation\n";
   for (const ScanResult* r : results) {
     const ScanResult& s = *r;
     const auto& m = s.r.time_ms;
@@ -251,7 +251,7 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
         << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify << ',' << m.icp << ','
         << m.total << ',' << s.r.icp_inlier_ratio << ',' << s.r.grouping_inliers << ','
         << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << ',' << s.coverage
-        << ',' << (s.wrong ? 1 : 0) << '\n';
+        << ',' << (s.wrong ? 1 : 0) << ',' << s.r.free_space_violation << '\n';
   }
   if (!csv) throw std::runtime_error(path.string() + ": cannot write");
 }
@@ -273,9 +273,8 @@ void run(const Options& o) {
   if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
   if (!(o.success_radius_m > 0.0)) throw ToolInputError("--success-radius-m must be > 0");
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-evl", -1});
-  localizer::LocalizerConfig config;
+  localizer::LocalizerConfig config = o.localize.config;
   config.seed = o.seed;
-  config.max_candidates = o.localize.max_candidates;
   localizer::VoterConfig voter_config;
   voter_config.xi = o.localize.xi;
   LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);

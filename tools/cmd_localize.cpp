@@ -41,9 +41,8 @@ void run(const Options& o) {
     throw ToolInputError("give either SCAN.pcap or --cloud FILE");
   }
   if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
-  localizer::LocalizerConfig config;
+  localizer::LocalizerConfig config = o.localize.config;
   config.seed = o.seed;
-  config.max_candidates = o.localize.max_candidates;
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-loc", -1});
   localizer::VoterConfig voter_config;
   voter_config.xi = o.localize.xi;

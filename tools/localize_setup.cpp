@@ -1,5 +1,8 @@
 #include "tools/localize_setup.hpp"
 
+#include <map>
+#include <string>
+
 #include <CLI/CLI.hpp>
 
 #include "config/intensity_lut_yaml.hpp"
@@ -31,10 +34,41 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
                  "Voting stops once a place's posterior exceeds this (paper: 0.15; with --model)")
       ->check(CLI::Range(0.001, 0.999))
       ->capture_default_str();
-  cmd.add_option("--max-candidates", o.max_candidates,
+  cmd.add_option("--max-candidates", o.config.max_candidates,
                  "Verifications per scan, at most (places that fail are ruled out)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
+  cmd.add_option("--correspondences", o.config.correspondences.neighbors,
+                 "Verification: SHOT candidates per scan keypoint in the place (k)")
+      ->check(CLI::Range(1, localizer::kMaxCorrespondenceNeighbors))
+      ->capture_default_str();
+  cmd.add_option("--consensus-m", o.config.grouping.consensus_resolution_m,
+                 "Verification: pairwise-distance tolerance of consistent correspondences [m]")
+      ->check(CLI::Range(0.05, 20.0))
+      ->capture_default_str();
+  cmd.add_option("--inlier-m", o.config.grouping.inlier_distance_m,
+                 "Verification: keypoint residual of a grouping inlier [m]")
+      ->check(CLI::Range(0.05, 20.0))
+      ->capture_default_str();
+  cmd.add_option("--max-free-space-violation", o.config.max_free_space_violation,
+                 "Acceptance: refuse a pose when more than this share of the place's points in "
+                 "the scan's view lie where the scan looked through (1 = no test)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd.add_flag("--search-every-scan,!--no-search-every-scan", o.config.search_every_scan,
+               "Give every scan that fails its verifications the correlative search (yaw x +-12 m "
+               "around each verified place, both sides levelled by their ground); default on");
+  cmd.add_option("--search-residual-m2", o.config.search_accept_residual_m2,
+                 "ICP residual gate of that search's poses [m^2]")
+      ->check(CLI::Range(1e-4, 1.0))
+      ->capture_default_str();
+  static const std::map<std::string, localizer::GroupingOrder> kOrders{
+      {"descriptor", localizer::GroupingOrder::kDescriptorDistance},
+      {"consistency", localizer::GroupingOrder::kConsistency}};
+  cmd.add_option("--grouping-order", o.config.grouping.order,
+                 "Verification: seeds by descriptor distance (the paper's) or by consistency "
+                 "degree (a greedy maximum clique)")
+      ->transform(CLI::CheckedTransformer(kOrders, CLI::ignore_case));
 }
 
 std::optional<calib::IntensityLut> read_lut_for(const localizer::DbFeatures& f,

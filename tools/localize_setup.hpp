@@ -35,7 +35,7 @@ struct LocalizeSetup {
 // The localizer knobs that `localize` and `eval-localization` share, and their options
 // (--xi, --max-candidates, with range checks and the defaults shown in --help).
 struct LocalizeOptions {
-  int max_candidates = localizer::LocalizerConfig{}.max_candidates;
+  localizer::LocalizerConfig config;  // the verification knobs below write into it
   double xi = localizer::VoterConfig{}.xi;
 };
 void add_localize_options(CLI::App& cmd, LocalizeOptions& o);

@@ -142,10 +142,15 @@ struct Localizer::State {
   PointToPlaneIcp probe_icp;
   Cloud probe_source;  // every k-th scan voxel, at most DenseFallbackConfig::probe_points
   std::vector<SearchPose> search_poses;
+  Cloud level_scan;     // the scan levelled (level_for_search), empty when level already
+  Normals level_normals;
+  Eigen::Isometry3d T_level_base = Eigen::Isometry3d::Identity();
   Cloud centre_target;  // the place in the frame of its centre pose (the search's frame)
   Normals centre_normals;
   Cloud target;
   Normals target_normals;
+  FreeSpaceCheck free_space;  // the scan's range image, set in prepare()
+  double max_free_space_violation;
 
   State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
         PlaceVoter& v, int workers)
@@ -158,7 +163,9 @@ struct Localizer::State {
         grouping(c.grouping),
         icp(c.icp),
         search(c.dense_fallback.search),
-        probe_icp(c.dense_fallback.probe) {}
+        probe_icp(c.dense_fallback.probe),
+        free_space(c.free_space),
+        max_free_space_violation(c.max_free_space_violation) {}
 
   // ISHOT(-C) of prepared.keypoints[order[begin..end)] into batch_block.
   void describe_batch(std::size_t begin, std::size_t end, platform::WorkerPool& pool) {
@@ -323,6 +330,10 @@ struct Localizer::State {
                      : icp_result.converged &&
                            icp_result.inlier_ratio >= icp.config().accept_inlier_ratio;
     if (!accepted || icp_result.residual_m2 > gate.max_residual_m2) return false;
+    if (max_free_space_violation < 1.0) {
+      r.free_space_violation = free_space.test(target, icp_result.T_target_source).ratio();
+      if (r.free_space_violation > max_free_space_violation) return false;
+    }
     r.success = true;
     r.status = LocalizeStatus::kLocalized;
     r.T_map_base = icp_result.T_target_source;
@@ -336,15 +347,25 @@ struct Localizer::State {
   // place's centre pose (the mapping vehicle's base there: z up whatever the world frame is,
   // e.g. KITTI's camera frame), so its poses are level at the centre's height.
   bool search_place(const PlaceScore& candidate, const LocalizerConfig& config,
-                    platform::WorkerPool& pool, LocalizeResult& r) {
+                    const Acceptance& gate, platform::WorkerPool& pool, LocalizeResult& r) {
     const DenseFallbackConfig& dense = config.dense_fallback;
-    const Acceptance gate = fallback_gate(config);
     ++r.candidates_tried;
     const int64_t t = platform::monotonic_ns();
     load_target(candidate.place);
-    const Eigen::Isometry3d T_world_centre = db.T_world_base(candidate.place);
+    // Both sides levelled by their ground (level_rotation: identity for a level vehicle), so a
+    // tilted sensor or place pose still searches yaw and x, y only.
+    Eigen::Isometry3d T_world_centre = db.T_world_base(candidate.place);
     to_frame(T_world_centre.inverse(), target, target_normals, centre_target, centre_normals);
-    search.run(prepared.voxels, prepared.normals, centre_target, centre_normals, {0.0, 0.0},
+    const Eigen::Matrix3d R_level_centre = level_rotation(centre_normals);
+    if (!R_level_centre.isIdentity()) {
+      Eigen::Isometry3d L = Eigen::Isometry3d::Identity();
+      L.linear() = R_level_centre;
+      to_frame(L * T_world_centre.inverse(), target, target_normals, centre_target,
+               centre_normals);
+      T_world_centre = T_world_centre * L.inverse();
+    }
+    search.run(level_scan.empty() ? prepared.voxels : level_scan, level_scan.empty()
+               ? prepared.normals : level_normals, centre_target, centre_normals, {0.0, 0.0},
                search_poses);
     r.time_ms.verify += ms_since(t);
     if (search_poses.empty()) return false;
@@ -361,7 +382,7 @@ struct Localizer::State {
       // gator 53, 1 of 161 probes was below 0.01 m^2: the true pose's).
       const int64_t t_probe = platform::monotonic_ns();
       const IcpResult probe = probe_icp.align(probe_source, target, target_normals, target_search,
-                                              T_world_centre * T_centre_base, pool);
+                                              T_world_centre * T_centre_base * T_level_base, pool);
       r.time_ms.icp += ms_since(t_probe);
       if (probe.correspondences == 0 || probe.residual_m2 > dense.probe_residual_m2) continue;
       if (align(candidate, probe.T_target_source, target_search, gate, pool, r)) return true;
@@ -391,6 +412,16 @@ struct Localizer::State {
     }
   }
 
+  // The scan levelled for the search (level_scan empty: it is level already).
+  void level_for_search() {
+    T_level_base = Eigen::Isometry3d::Identity();
+    level_scan.clear();
+    const Eigen::Matrix3d R = level_rotation(prepared.normals);
+    if (R.isIdentity()) return;
+    T_level_base.linear() = R;
+    to_frame(T_level_base, prepared.voxels, prepared.normals, level_scan, level_normals);
+  }
+
   void subsample_probe_source(std::size_t max_points) {
     const Cloud& v = prepared.voxels;
     const std::size_t stride = std::max<std::size_t>(1, (v.size() + max_points - 1) / max_points);
@@ -413,6 +444,7 @@ struct Localizer::State {
     prepare_cloud(
         scan, intensity == IntensityChannel::kCalibrated ? calibrated : std::span<const float>(),
         viewpoint, features, pool, prepared);
+    if (max_free_space_violation < 1.0) free_space.set_scan(prepared.filtered, viewpoint);
   }
 };
 
@@ -524,11 +556,24 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
         break;
       }
     }
-    const std::size_t searches =
-        std::min(s.tried.size(), static_cast<std::size_t>(dense.search_places));  // >= 0
-    if (searches > 0) s.subsample_probe_source(static_cast<std::size_t>(dense.probe_points));
-    for (std::size_t i = 0; i < searches && !r.success; ++i) {
-      if (s.search_place(s.tried[i], config_, pool, r)) r.dense_fallback = r.searched = true;
+  }
+  // The correlative search: for a keypoint-poor scan under the fallback's gate; for any other
+  // scan that failed (LocalizerConfig::search_every_scan), under the search gate.
+  const bool keypoint_poor = n < static_cast<std::size_t>(std::max(dense.below_keypoints, 0));
+  const std::size_t searches =
+      r.success || (!keypoint_poor && !config_.search_every_scan)
+          ? 0
+          : std::min(s.tried.size(), static_cast<std::size_t>(dense.search_places));  // >= 0
+  if (searches > 0) {
+    s.subsample_probe_source(static_cast<std::size_t>(dense.probe_points));
+    s.level_for_search();
+  }
+  const Acceptance search_gate =
+      keypoint_poor ? fallback_gate(config_) : Acceptance{config_.search_accept_residual_m2, false};
+  for (std::size_t i = 0; i < searches && !r.success; ++i) {
+    if (s.search_place(s.tried[i], config_, search_gate, pool, r)) {
+      r.searched = true;
+      r.dense_fallback = keypoint_poor;
     }
   }
   r.time_ms.total = ms_since(t_start);

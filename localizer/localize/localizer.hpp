@@ -34,6 +34,7 @@
 #include "localizer/verify/consistency_grouping.hpp"
 #include "localizer/verify/correlative_search.hpp"
 #include "localizer/verify/correspondences.hpp"
+#include "localizer/verify/free_space.hpp"
 #include "platform/worker_pool.hpp"
 
 namespace ishot::localizer {
@@ -79,8 +80,20 @@ struct LocalizerConfig {
   // at the same median time and no more wrong poses (docs/localization.md).
   GroupingConfig grouping{.consensus_resolution_m = 4.0f, .inlier_distance_m = 2.0f};
   IcpConfig icp;  // accepted = the eps_ICP test (docs/icp.md)
+  // Free-space consistency of an accepted ICP pose (localizer/verify/free_space.hpp): refused
+  // when more than max_free_space_violation of the place's points in the scan's view lie where
+  // the scan looked through. 1 = not tested.
+  FreeSpaceConfig free_space;
+  double max_free_space_violation = 0.08;
   MatcherConfig matcher;
   DenseFallbackConfig dense_fallback;
+  // The correlative search of dense_fallback also for scans with enough keypoints that failed
+  // every verification (a scan far off the mapped route, facing another way: its SHOT
+  // correspondences hold a handful of right ones), both sides levelled by their ground. Its
+  // ICP is accepted with this residual gate, converged, inliers >= icp's ratio and the
+  // free-space test; no fitness test (it counts what the map never saw).
+  bool search_every_scan = true;
+  double search_accept_residual_m2 = 0.03;
 };
 
 enum class LocalizeStatus : uint8_t {
@@ -104,6 +117,7 @@ struct LocalizeResult {
   double icp_residual_m2 = 0;  // mean squared point-to-plane distance of the ICP inliers
   double icp_fitness_m2 = 0;   // PCL-style fitness (the eps_ICP test)
   double icp_inlier_ratio = 0;
+  double free_space_violation = 0;  // share of tested map points the scan looked through
   int grouping_inliers = 0;
   int keypoints = 0, described = 0, batches = 0;
   int candidates_tried = 0;  // verifications, the dense fallback's included

@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -59,6 +60,11 @@ struct ScratchData {
   std::vector<Eigen::Vector3d> s, m;     // positions in sorted order
   std::vector<uint32_t> query, target;   // keypoint rows in sorted order
   std::vector<uint64_t> consistent;      // N rows x W words: bit q of row p = p, q compatible
+  std::vector<uint64_t> reordered;       // the same, permuted (GroupingOrder::kConsistency)
+  std::vector<uint32_t> order;           // that permutation: new position -> old
+  std::vector<Key> heap_copy;            // copies for permuting in place
+  std::vector<Eigen::Vector3d> vector_copy;
+  std::vector<uint32_t> row_copy;
   std::vector<uint64_t> candidate;       // W words: compatible with every member so far
   std::vector<uint32_t> members;         // the current cluster, sorted positions
   std::vector<uint32_t> inliers, trial;  // inliers of the current cluster's hypothesis
@@ -188,6 +194,46 @@ double triangle_height(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
   return longest > 0.0 ? (b - a).cross(c - a).norm() / longest : 0.0;
 }
 
+// Renumbers the n sorted positions by consistency degree (most compatible partners first, ties
+// in descriptor order), so that seeds and joins below follow the degree: the greedy
+// maximum-clique heuristic. Permutes every per-position array and the compatibility matrix.
+void order_by_consistency(ScratchData& sc, std::size_t n, std::size_t words) noexcept {
+  std::vector<uint32_t>& order = sc.order;
+  for (std::size_t p = 0; p < n; ++p) order[p] = static_cast<uint32_t>(p);
+  const auto degree = [&](uint32_t p) {
+    int d = 0;
+    const uint64_t* row = sc.consistent.data() + static_cast<std::size_t>(p) * words;
+    for (std::size_t w = 0; w < words; ++w) d += std::popcount(row[w]);
+    return d;
+  };
+  // Degrees once (by_key as scratch: it is refilled by group_by afterwards).
+  for (std::size_t p = 0; p < n; ++p) sc.by_key[p] = static_cast<uint32_t>(degree(static_cast<uint32_t>(p)));
+  std::stable_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n),
+                   [&](uint32_t a, uint32_t b) { return sc.by_key[a] > sc.by_key[b]; });
+  std::fill_n(sc.reordered.begin(), n * words, uint64_t{0});
+  for (std::size_t i = 0; i < n; ++i) {
+    const uint64_t* old_row = sc.consistent.data() + static_cast<std::size_t>(order[i]) * words;
+    uint64_t* row = sc.reordered.data() + i * words;
+    for (std::size_t j = 0; j < n; ++j) {
+      if ((old_row[order[j] / 64] >> (order[j] % 64)) & 1u) row[j / 64] |= uint64_t{1} << (j % 64);
+    }
+  }
+  std::swap(sc.consistent, sc.reordered);
+  const auto permute = [&](auto& v, auto& copy) {
+    std::copy_n(v.begin(), n, copy.begin());
+    for (std::size_t i = 0; i < n; ++i) v[i] = copy[order[i]];
+  };
+  permute(sc.heap, sc.heap_copy);
+  permute(sc.s, sc.vector_copy);
+  permute(sc.m, sc.vector_copy);
+  permute(sc.query, sc.row_copy);
+  permute(sc.target, sc.row_copy);
+  group_by(
+      n, [&](uint32_t p) { return sc.query[p]; }, sc.by_key, sc.query_group);
+  group_by(
+      n, [&](uint32_t p) { return sc.target[p]; }, sc.by_key, sc.target_group);
+}
+
 }  // namespace
 
 struct ConsistencyGrouping::Scratch : ScratchData {};
@@ -216,6 +262,13 @@ ConsistencyGrouping::ConsistencyGrouping(const GroupingConfig& config)
   sc.query.resize(n);
   sc.target.resize(n);
   sc.consistent.resize(n * words);
+  if (config.order == GroupingOrder::kConsistency) {
+    sc.reordered.resize(n * words);
+    sc.order.resize(n);
+    sc.heap_copy.resize(n);
+    sc.vector_copy.resize(n);
+    sc.row_copy.resize(n);
+  }
   sc.candidate.resize(words);
   sc.members.reserve(n);
   sc.inliers.resize(n);
@@ -309,6 +362,8 @@ void ConsistencyGrouping::run(std::span<const Eigen::Vector3f> source,
       }
     }
   }
+
+  if (config_.order == GroupingOrder::kConsistency) order_by_consistency(sc, n, words);
 
   const double inlier2 = static_cast<double>(config_.inlier_distance_m) * config_.inlier_distance_m;
   const double min_spread = config_.min_spread_m;

@@ -1,7 +1,7 @@
 #pragma once
 // Geometric consistency grouping (Chen & Bhanu 2007; PCL's GeometricConsistencyGrouping is the
 // paper's module, Sec. IV-F / V-C) and the rigid transform of the best cluster. Greedy consensus
-// from seeds taken in descriptor-distance order: a correspondence joins when, with EVERY member,
+// from seeds taken in descriptor-distance order (or by consistency degree, GroupingOrder): a correspondence joins when, with EVERY member,
 // | ||s_i - s_j|| - ||m_i - m_j|| | < consensus_resolution_m and no scan or place keypoint is used
 // twice. Each cluster of >= min_cluster_size gives hypotheses (a Kabsch fit of the cluster, TRIAD
 // rotations of triples of its best members, scored on the cluster); the best is refitted on its
@@ -25,6 +25,13 @@
 
 namespace ishot::localizer {
 
+// The order in which seeds are taken and members join a cluster. kDescriptorDistance is the
+// paper's (PCL's). kConsistency takes the correspondences consistent with the most others first:
+// a greedy maximum-clique search of the consistency graph (as TEASER++ and KISS-Matcher prune
+// correspondences), which finds the right cluster when most correspondences are wrong, e.g. with
+// k > 1 candidates per scan keypoint or a scan that sees half what the place saw.
+enum class GroupingOrder : uint8_t { kDescriptorDistance, kConsistency };
+
 struct GroupingConfig {
   // Pairwise-distance tolerance. The paper's 7 m (V-C) works too but only lets more wrong
   // correspondences into the clusters; 2 x inlier_distance_m is the largest discrepancy two
@@ -37,6 +44,7 @@ struct GroupingConfig {
   int sample_members = 7;          // triples among a cluster's best this many members
   int refit_iterations = 5;        // inlier refits of the best hypothesis of a cluster
   float min_spread_m = 0.5f;       // inliers' 2nd principal std dev; below: degenerate
+  GroupingOrder order = GroupingOrder::kDescriptorDistance;
 };
 
 enum class GroupingStatus : uint8_t {

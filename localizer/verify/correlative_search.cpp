@@ -1,5 +1,7 @@
 #include "localizer/verify/correlative_search.hpp"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -164,6 +166,24 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
     });
     if (distinct) out.push_back(p);
   }
+}
+
+Eigen::Matrix3d level_rotation(const Normals& normals, float min_tilt_deg) {
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  for (const double cone_deg : {40.0, 20.0, 10.0}) {
+    const double min_dot = std::cos(cone_deg * M_PI / 180.0);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < normals.size(); ++i) {
+      if (normals.valid[i] == 0) continue;
+      const Eigen::Vector3d n(normals.nx[i], normals.ny[i], normals.nz[i]);
+      if (n.dot(up) >= min_dot) sum += n;
+    }
+    if (!(sum.norm() > 0.0)) return Eigen::Matrix3d::Identity();
+    up = sum.normalized();
+  }
+  const double tilt_deg = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
+  if (tilt_deg < min_tilt_deg) return Eigen::Matrix3d::Identity();
+  return Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 }
 
 }  // namespace ishot::localizer

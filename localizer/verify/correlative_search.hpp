@@ -40,6 +40,13 @@ struct CorrelativeSearchConfig {
   float distinct_m = 2.0f;         // ... or this translation
 };
 
+// The rotation that makes a cloud level for the search: the dominant direction of its normals
+// near "up" (the ground's, facing the sensor above it) turned onto +z. Starts from the frame's
+// own +z and narrows the cone round the estimate (40, 20, 10 deg), so tilts up to ~35 deg are
+// found (a hand-held or pitched sensor). Identity when the estimate is within min_tilt_deg of +z
+// (a level vehicle: the search's own tolerance) or no normal lies in the cone.
+[[nodiscard]] Eigen::Matrix3d level_rotation(const Normals& normals, float min_tilt_deg = 5.0f);
+
 struct SearchPose {
   double x_m = 0, y_m = 0, yaw_rad = 0;
   uint32_t score = 0;  // sum of grid values (2 = occupied cell, 1 = next to one) at the points

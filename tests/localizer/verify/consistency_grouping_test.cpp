@@ -359,3 +359,42 @@ TEST(ConsistencyGrouping, RejectsBadConfigAndIndices) {
 
 }  // namespace
 }  // namespace ishot::localizer
+
+namespace ishot::localizer {
+namespace {
+
+// The right correspondences among many wrong ones that have the BETTER descriptor distances (as
+// k > 1 candidates per keypoint, or a scan seen from another side, give): the paper's seeds by
+// descriptor distance all start from wrong ones; seeds by consistency degree find the cluster.
+TEST(ConsistencyGrouping, ConsistencyOrderFindsClusterBehindBetterDescriptors) {
+  const Eigen::Isometry3d T = make_transform(140.0, 2.0, -1.0, {6.0, -3.0, 0.5});
+  Scene scene = make_scene(T, 12, 240, 0.05, 17);
+  for (const uint32_t i : scene.true_inliers) scene.correspondences[i].descriptor_dist += 2.0f;
+  GroupingConfig config;
+  config.max_seeds = 16;
+  const GroupingResult by_descriptor = run(config, scene);
+  EXPECT_FALSE(by_descriptor.found() &&
+               by_descriptor.T_target_source.translation().isApprox(T.translation(), 0.05));
+  config.order = GroupingOrder::kConsistency;
+  const GroupingResult by_consistency = run(config, scene);
+  ASSERT_TRUE(by_consistency.found());
+  EXPECT_LT((by_consistency.T_target_source.translation() - T.translation()).norm(), 0.2);
+  EXPECT_LT(rotation_error_deg(by_consistency.T_target_source, T), 1.0);
+  EXPECT_GE(by_consistency.inliers.size(), 10u);
+}
+
+TEST(ConsistencyGrouping, ConsistencyOrderRunDoesNotAllocateOnceSized) {
+  const Scene scene = make_scene(make_transform(30, 0, 0, {1, 2, 0}), 20, 100, 0.02, 5);
+  GroupingConfig config;
+  config.order = GroupingOrder::kConsistency;
+  ConsistencyGrouping grouping(config);
+  GroupingResult result;
+  grouping.run(scene.source, scene.target, scene.correspondences, result);  // grows inliers
+  const uint64_t before = g_allocations.load();
+  grouping.run(scene.source, scene.target, scene.correspondences, result);
+  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_TRUE(result.found());
+}
+
+}  // namespace
+}  // namespace ishot::localizer

@@ -185,3 +185,34 @@ TEST(CorrelativeSearch, RejectsBadConfigAndMismatchedNormals) {
 
 }  // namespace
 }  // namespace ishot::localizer
+
+namespace ishot::localizer {
+namespace {
+
+// Ground normals tilted by 25 deg (a hand-held or pitched sensor) plus some walls: the rotation
+// makes the ground level; a level scan keeps the identity.
+TEST(LevelRotation, LevelsATiltedGroundAndLeavesALevelOne) {
+  const Eigen::Matrix3d tilt =
+      Eigen::AngleAxisd(25.0 * M_PI / 180.0, Eigen::Vector3d(1, 1, 0).normalized())
+          .toRotationMatrix();
+  const auto add = [](Normals& normals, const Eigen::Vector3d& n) {
+    const std::size_t i = normals.size();
+    normals.resize(i + 1);
+    normals.nx[i] = static_cast<float>(n.x());
+    normals.ny[i] = static_cast<float>(n.y());
+    normals.nz[i] = static_cast<float>(n.z());
+    normals.valid[i] = 1;
+  };
+  Normals normals;
+  for (int i = 0; i < 300; ++i) add(normals, tilt * Eigen::Vector3d::UnitZ());
+  for (int i = 0; i < 100; ++i) add(normals, tilt * Eigen::Vector3d::UnitX());  // a wall
+  const Eigen::Matrix3d R = level_rotation(normals);
+  EXPECT_NEAR((R * tilt * Eigen::Vector3d::UnitZ()).z(), 1.0, 1e-6);
+  Normals level;
+  for (int i = 0; i < 300; ++i) add(level, Eigen::Vector3d(0.02, 0.0, 1.0).normalized());
+  EXPECT_TRUE(level_rotation(level).isIdentity());
+  EXPECT_TRUE(level_rotation(Normals{}).isIdentity());
+}
+
+}  // namespace
+}  // namespace ishot::localizer

@@ -1,0 +1,139 @@
+// Localization on real scans that nobody here made, end to end through the CLI: the BALM yard
+// (Ouster OS0-class, ../shared/data/real-scans/balm-os0). Map = the shared frames up to 110, one
+// place per cloud; queries = every shared later frame, with their coverage (how much of each the
+// map has seen). What is asserted: the success rate at or above what was measured when the
+// settings were chosen (docs/results.md), no wrong pose, the coverage bins, and that the
+// off-route queries (coverage < 70 %) are localized at all.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/support/run_ishot.hpp"
+#include "tests/support/shared_data.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using ishot::test::CommandResult;
+using ishot::test::run_ishot;
+
+struct Row {
+  int scan = 0;
+  bool success = false, wrong = false;
+  double error_m = 0, coverage = 0;
+};
+
+// scans.csv by its header's column names.
+std::vector<Row> read_scans_csv(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream header(line);
+  for (std::string f; std::getline(header, f, ',');) names.push_back(f);
+  const auto col = [&](const std::string& n) {
+    return static_cast<std::size_t>(std::find(names.begin(), names.end(), n) - names.begin());
+  };
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream s(line);
+    for (std::string v; std::getline(s, v, ',');) f.push_back(v);
+    if (f.size() != names.size()) continue;
+    rows.push_back({std::stoi(f[col("scan")]), f[col("success")] == "1", f[col("wrong")] == "1",
+                    std::stod(f[col("translation_error_m")]), std::stod(f[col("coverage")])});
+  }
+  return rows;
+}
+
+TEST(RealLocalizeCli, BalmYardSharedQueries) {
+  ISHOT_SHARED_FILE(root, "real-scans/balm-os0/frame_ids.txt");
+  const fs::path balm = root.parent_path();
+  const fs::path dir = ishot::test::temp_dir();
+  const std::string clouds = " --cloud-format pcd ";
+  const CommandResult map = run_ishot(
+      "build-map --clouds " + (balm / "scans").string() + " --poses " +
+      (balm / "poses.txt").string() + " --frame-ids " + (balm / "frame_ids.txt").string() +
+      " --only 26-110" + clouds + "--out " + (dir / "map.ishotdb").string());
+  ASSERT_EQ(map.exit_code, 0) << map.out;
+  EXPECT_NE(map.out.find("43 places from 43 clouds"), std::string::npos) << map.out;
+
+  const CommandResult eval = run_ishot(
+      "eval-localization --db " + (dir / "map.ishotdb").string() + " --query-clouds " +
+      (balm / "scans").string() + " --query-poses " + (balm / "poses.txt").string() +
+      " --query-frame-ids " + (balm / "frame_ids.txt").string() + " --query-only 111-175" +
+      clouds + "--query-name balm --out " + (dir / "results").string());
+  ASSERT_EQ(eval.exit_code, 0) << eval.out;
+  const std::vector<Row> rows = read_scans_csv(dir / "results" / "scans.csv");
+  ASSERT_EQ(rows.size(), 33u);
+  int ok = 0, wrong = 0, off_route_ok = 0, low_coverage = 0;
+  std::vector<double> errors;
+  for (const Row& r : rows) {
+    EXPECT_GE(r.coverage, 0.3) << r.scan;  // the yard's queries: 34-100 %
+    EXPECT_LE(r.coverage, 1.0) << r.scan;
+    ok += r.success ? 1 : 0;
+    wrong += r.wrong ? 1 : 0;
+    if (r.success) errors.push_back(r.error_m);
+    if (r.coverage < 0.7) {
+      ++low_coverage;
+      off_route_ok += r.success ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_GE(ok, 26) << "of 33 (measured 26 when the settings were chosen)";
+  EXPECT_GE(low_coverage, 8);
+  EXPECT_GE(off_route_ok, 4);  // before the search of every failing scan: 0
+  std::sort(errors.begin(), errors.end());
+  ASSERT_FALSE(errors.empty());
+  EXPECT_LE(errors[errors.size() / 2], 0.15);  // the poses themselves are good to ~0.1-0.2 m
+  // The JSON has the wrong poses and the coverage bins of every set.
+  std::ifstream json(dir / "results" / "results.json");
+  const std::string j((std::istreambuf_iterator<char>(json)), std::istreambuf_iterator<char>());
+  EXPECT_NE(j.find("\"wrong_poses\": 0"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"<50%\": {\"scans\": "), std::string::npos) << j;
+}
+
+TEST(RealLocalizeCli, QueryOptionsRefuseBadInput) {
+  ISHOT_SHARED_FILE(root, "real-scans/balm-os0/frame_ids.txt");
+  const fs::path balm = root.parent_path();
+  const fs::path dir = ishot::test::temp_dir();
+  const std::string q = " --query-clouds " + (balm / "scans").string() + " --cloud-format pcd";
+  CommandResult r = run_ishot(
+      "build-map --clouds " + (balm / "scans").string() + " --poses " +
+      (balm / "poses.txt").string() + " --frame-ids " + (balm / "frame_ids.txt").string() +
+      " --cloud-format pcd --only 26-28,999 --out " +
+                (dir / "m.ishotdb").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("--only: frame 999 is not in --clouds"), std::string::npos) << r.out;
+  r = run_ishot("build-map --clouds " + (balm / "scans").string() + " --poses " +
+                (balm / "poses.txt").string() + " --frame-ids " +
+                (balm / "frame_ids.txt").string() + " --cloud-format pcd --only 30-28 --out " +
+                (dir / "m.ishotdb").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("runs backwards"), std::string::npos) << r.out;
+  // Without poses the queries have no truth.
+  r = run_ishot("build-map --clouds " + (balm / "scans").string() + " --poses " +
+                (balm / "poses.txt").string() + " --frame-ids " +
+                (balm / "frame_ids.txt").string() + " --cloud-format pcd --only 26,28 --out " +
+                (dir / "m.ishotdb").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  r = run_ishot("eval-localization --db " + (dir / "m.ishotdb").string() + " --out " +
+                (dir / "r").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("give --scans DIR... and/or --query-clouds"), std::string::npos) << r.out;
+  r = run_ishot("eval-localization --db " + (dir / "m.ishotdb").string() + q + " --out " +
+                (dir / "r").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("--query-clouds needs --query-poses FILE"), std::string::npos)
+      << r.out;
+}
+
+}  // namespace
