@@ -208,8 +208,10 @@ void order_by_consistency(ScratchData& sc, std::size_t n, std::size_t words) noe
   };
   // Degrees once (by_key as scratch: it is refilled by group_by afterwards).
   for (std::size_t p = 0; p < n; ++p) sc.by_key[p] = static_cast<uint32_t>(degree(static_cast<uint32_t>(p)));
-  std::stable_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n),
-                   [&](uint32_t a, uint32_t b) { return sc.by_key[a] > sc.by_key[b]; });
+  std::sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n),
+            [&](uint32_t a, uint32_t b) {
+              return sc.by_key[a] != sc.by_key[b] ? sc.by_key[a] > sc.by_key[b] : a < b;
+            });
   std::fill_n(sc.reordered.begin(), n * words, uint64_t{0});
   for (std::size_t i = 0; i < n; ++i) {
     const uint64_t* old_row = sc.consistent.data() + static_cast<std::size_t>(order[i]) * words;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -297,16 +298,21 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
   EXPECT_EQ(r.described, r.keypoints);  // the counting voter never decides: every keypoint
   EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 
-  // Only one verification allowed: the wrong place is the last word.
+  // Only one verification allowed: the wrong place is the last word. Its correlative search
+  // (every failing scan gets one) finds nothing acceptable 400 m from the scan either.
   LocalizerConfig one;
   one.max_candidates = 1;
-  Localizer single(db_->view(), f.features, f.intensity, one, voter, pool_->size());
-  const LocalizeResult s = single.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
-  EXPECT_FALSE(s.success);
-  EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
-  EXPECT_EQ(s.candidates_tried, 1);
-  EXPECT_EQ(s.place_id, 198u);
-  EXPECT_EQ(s.batches, 1);
+  for (const bool search : {false, true}) {
+    one.search_every_scan = search;
+    Localizer single(db_->view(), f.features, f.intensity, one, voter, pool_->size());
+    const LocalizeResult s = single.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+    EXPECT_FALSE(s.success) << search;
+    EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
+    EXPECT_EQ(s.candidates_tried, search ? 2 : 1);
+    EXPECT_FALSE(s.searched);
+    EXPECT_EQ(s.place_id, 198u);
+    EXPECT_EQ(s.batches, 1);
+  }
 }
 
 
@@ -328,11 +334,21 @@ TEST_F(KittiLocalize, DenseFallbackLocalizesAScanWithTooFewKeypointsForACluster)
   EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 
   config.dense_fallback.below_keypoints = 0;
+  config.search_every_scan = false;
   const LocalizeResult s = localize_keypoint_poor(config);
   EXPECT_FALSE(s.success);
   EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
   EXPECT_FALSE(s.dense_fallback);
   EXPECT_GT(r.candidates_tried, s.candidates_tried);  // the same places, then again dense
+
+  // Not keypoint-poor by the threshold, but searched as any failing scan: the search finds it.
+  config.search_every_scan = true;
+  const LocalizeResult t = localize_keypoint_poor(config);
+  EXPECT_TRUE(t.success) << to_string(t.status);
+  EXPECT_TRUE(t.searched);
+  EXPECT_FALSE(t.dense_fallback);
+  EXPECT_LE(t.icp_residual_m2, config.search_accept_residual_m2);
+  EXPECT_LT((t.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 
   const DbFeatures f = feature_config_from_db(db_->view());
   CountingVoter voter(keypoints_per_place(db_->view()), {});
@@ -373,6 +389,50 @@ TEST_F(KittiLocalize, CorrelativeSearchLocalizesAScanWithoutConsistentCorrespond
   EXPECT_FALSE(s.success);
   EXPECT_FALSE(s.searched);
   EXPECT_EQ(s.status, LocalizeStatus::kNotVerified);
+}
+
+// Synthetic stress from real scans: queries 95 and 199 turned about the sensor's vertical by
+// 0-180 deg and cropped to an azimuth sector of 60-100 % of the scan (what a vehicle that faces
+// another way and sees part of the place would scan). Every one must localize to its place
+// within 0.5 m, and none may be accepted elsewhere.
+TEST_F(KittiLocalize, RotatedAndCroppedQueriesLocalizeAndNoneIsWrong) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  CountingVoter voter(keypoints_per_place(db_->view()), {});
+  Localizer localizer(db_->view(), f.features, f.intensity, LocalizerConfig{}, voter,
+                      pool_->size());
+  int tried = 0, ok = 0, wrong = 0;
+  for (const int frame : {95, 199}) {
+    const Cloud scan = query(frame);
+    for (const double yaw_deg : {0.0, 60.0, 120.0, 180.0}) {
+      for (const double keep : {1.0, 0.8, 0.6}) {
+        const Eigen::Matrix3f R =
+            Eigen::AngleAxisf(static_cast<float>(yaw_deg * M_PI / 180.0), Eigen::Vector3f::UnitZ())
+                .toRotationMatrix();
+        Cloud q;
+        for (std::size_t i = 0; i < scan.size(); ++i) {
+          const Eigen::Vector3f p = scan.point(i);
+          const double azimuth_deg = std::atan2(p.y(), p.x()) * 180.0 / M_PI + 180.0;
+          if (azimuth_deg > 360.0 * keep) continue;
+          const Eigen::Vector3f r = R * p;
+          q.push_back(r.x(), r.y(), r.z(), scan.intensity[i]);
+        }
+        // The turned scan's frame is the sensor's turned by -yaw: T_world_query = T * R^-1.
+        Eigen::Isometry3d truth = poses_->at(frame);
+        truth.linear() = truth.linear() * R.transpose().cast<double>();
+        const LocalizeResult r = localizer.localize(q, {}, Eigen::Vector3f::Zero(), *pool_);
+        const double error_m = (r.T_map_base.translation() - truth.translation()).norm();
+        ++tried;
+        ok += r.success && error_m < 0.5 ? 1 : 0;
+        wrong += r.success && error_m >= 0.5 ? 1 : 0;
+        EXPECT_TRUE(r.success && error_m < 0.5)
+            << frame << " yaw " << yaw_deg << " keep " << keep << ": " << to_string(r.status)
+            << " err " << error_m << " m, residual " << r.icp_residual_m2 << ", free-space "
+            << r.free_space_violation;
+      }
+    }
+  }
+  EXPECT_EQ(wrong, 0);
+  std::printf("rotated/cropped KITTI queries: %d of %d localized, %d wrong\n", ok, tried, wrong);
 }
 
 }  // namespace

@@ -53,7 +53,7 @@ TEST(FreeSpaceCheck, TruePoseHasNoViolationAWrongOneMany) {
   Eigen::Isometry3d wrong = T_world_base;
   wrong.translation() += Eigen::Vector3d(4.0, 0.0, 0.0);
   wrong.linear() = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  EXPECT_GT(check.test(map, wrong).ratio(), 0.2);
+  EXPECT_GT(check.test(map, wrong).ratio(), 0.08);  // the localizer's default gate
 }
 
 TEST(FreeSpaceCheck, UnseenDirectionsAndFartherPointsAreNoViolation) {
