@@ -12,7 +12,9 @@
 //     place above xi is verified next, else the remaining keypoints are voted. With every
 //     keypoint used and no decision, the places are verified by vote score. At most
 //     max_candidates verifications per scan. A keypoint-poor scan that fails gets the dense
-//     fallback (DenseFallbackConfig).
+//     fallback (DenseFallbackConfig); any scan that still fails, the correlative search over
+//     the places it verified (search_every_scan). Every accepted pose passes the free-space
+//     test (max_free_space_violation).
 // Frames: the scan is in its base frame; T_map_base maps it into the map (world) frame.
 // The database view and the voter must outlive the Localizer. Thread-safety: one localize() at
 // a time. Allocation: the scratch (prepared scan, batch blocks, matches, correspondences, the
