@@ -163,7 +163,9 @@ void add_build_map_command(CLI::App& app) {
       "build-map",
       "Build the place database (paper Sec. III-B): the mapping drive deskewed into the world "
       "frame and cut into places along its trajectory (centres 5 m apart, +-5 s of points, 40 m "
-      "range, 0.4 m voxels), or one place per posed cloud (--clouds); per place normals, ISS-BR "
+      "range, 0.4 m voxels), or from posed clouds (--clouds: one place per cloud, or with "
+      "--place-window-m the clouds along the path merged, a centre every --place-spacing-m); "
+      "per place normals, ISS-BR "
       "keypoints, ISHOT (ISHOT-C with --intensity) for voting and SHOT for verification, radius "
       "7 m, and the voxels with normals for ICP, in one checksummed file. Exit code 2 on bad "
       "input");

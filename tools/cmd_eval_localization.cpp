@@ -544,7 +544,8 @@ void add_eval_localization_command(CLI::App& app) {
                 "\"verify-nearest\"");
   cmd->add_flag("--json", o->json,
                 "Print {\"pipelines\": {\"ishot-voting\": {SET: {success_rate, mean_s, median_s, "
-                "median_translation_error_m, median_rotation_error_deg, scans}, ..., overall}}}");
+                "median_translation_error_m, median_rotation_error_deg, wrong_poses, scans, "
+                "coverage: {\">=90%\": {scans, success_rate, wrong_poses}, ...}}, ..., overall}}}");
   cmd->callback([o] {
     try {
       run(*o);

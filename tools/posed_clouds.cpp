@@ -141,8 +141,8 @@ std::vector<PosedCloudFile> list_posed_clouds(const PosedCloudOptions& o,
   } else {
     if (files.size() != poses.size()) {
       throw ToolInputError(clouds_opt + " has " + std::to_string(files.size()) + " clouds but " +
-                           poses_opt + " " + std::to_string(poses.size()) +
-                           " poses (or give --" + prefix + "frame-ids)");
+                           poses_opt + " " + std::to_string(poses.size()) + " poses (or give --" +
+                           prefix + "frame-ids)");
     }
     for (std::size_t i = 0; i < files.size(); ++i) {
       add(files[i], stem_number(files[i]).value_or(static_cast<long>(i)), poses[i]);

@@ -33,8 +33,8 @@ void add_cloud_format_options(CLI::App& cmd, CloudFormatOptions& o);
 
 struct PosedCloudFile {
   std::filesystem::path file;
-  long frame = 0;      // the file name's number, else its position in name order
-  double t_s = 0.0;    // the pose's time (TUM), else its line index
+  long frame = 0;    // the file name's number, else its position in name order
+  double t_s = 0.0;  // the pose's time (TUM), else its line index
   Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();  // pose * Tr (KITTI calib)
 };
 

@@ -56,13 +56,13 @@ struct Hypothesis {
 
 // The working memory of ConsistencyGrouping, sized once in its constructor.
 struct ScratchData {
-  std::vector<Key> heap;                 // the best max_correspondences, then sorted
-  std::vector<Eigen::Vector3d> s, m;     // positions in sorted order
-  std::vector<uint32_t> query, target;   // keypoint rows in sorted order
-  std::vector<uint64_t> consistent;      // N rows x W words: bit q of row p = p, q compatible
-  std::vector<uint64_t> reordered;       // the same, permuted (GroupingOrder::kConsistency)
-  std::vector<uint32_t> order;           // that permutation: new position -> old
-  std::vector<Key> heap_copy;            // copies for permuting in place
+  std::vector<Key> heap;                // the best max_correspondences, then sorted
+  std::vector<Eigen::Vector3d> s, m;    // positions in sorted order
+  std::vector<uint32_t> query, target;  // keypoint rows in sorted order
+  std::vector<uint64_t> consistent;     // N rows x W words: bit q of row p = p, q compatible
+  std::vector<uint64_t> reordered;      // the same, permuted (GroupingOrder::kConsistency)
+  std::vector<uint32_t> order;          // that permutation: new position -> old
+  std::vector<Key> heap_copy;           // copies for permuting in place
   std::vector<Eigen::Vector3d> vector_copy;
   std::vector<uint32_t> row_copy;
   std::vector<uint64_t> candidate;       // W words: compatible with every member so far
@@ -207,7 +207,8 @@ void order_by_consistency(ScratchData& sc, std::size_t n, std::size_t words) noe
     return d;
   };
   // Degrees once (by_key as scratch: it is refilled by group_by afterwards).
-  for (std::size_t p = 0; p < n; ++p) sc.by_key[p] = static_cast<uint32_t>(degree(static_cast<uint32_t>(p)));
+  for (std::size_t p = 0; p < n; ++p)
+    sc.by_key[p] = static_cast<uint32_t>(degree(static_cast<uint32_t>(p)));
   std::sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n),
             [&](uint32_t a, uint32_t b) {
               return sc.by_key[a] != sc.by_key[b] ? sc.by_key[a] > sc.by_key[b] : a < b;

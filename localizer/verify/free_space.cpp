@@ -31,7 +31,7 @@ FreeSpaceCheck::FreeSpaceCheck(const FreeSpaceConfig& config) : config_(config) 
 int FreeSpaceCheck::bin_of(const Eigen::Vector3f& d, float& range) const noexcept {
   range = d.norm();
   if (!(range > 0.0f) || !std::isfinite(range)) return -1;
-  const float azimuth = std::atan2(d.y(), d.x()) * kRadToDeg + 180.0f;          // [0, 360]
+  const float azimuth = std::atan2(d.y(), d.x()) * kRadToDeg + 180.0f;  // [0, 360]
   const float elevation = std::asin(std::clamp(d.z() / range, -1.0f, 1.0f)) * kRadToDeg + 90.0f;
   const int a = std::min(azimuth_bins_ - 1, static_cast<int>(azimuth / config_.bin_deg));
   const int e = std::min(elevation_bins_ - 1, static_cast<int>(elevation / config_.bin_deg));
@@ -44,7 +44,8 @@ void FreeSpaceCheck::set_scan(const Cloud& scan, const Eigen::Vector3f& viewpoin
   for (std::size_t i = 0; i < scan.size(); ++i) {
     float range = 0.0f;
     const int b = bin_of(scan.point(i) - viewpoint, range);
-    if (b >= 0) raw_[static_cast<std::size_t>(b)] = std::min(raw_[static_cast<std::size_t>(b)], range);
+    if (b >= 0)
+      raw_[static_cast<std::size_t>(b)] = std::min(raw_[static_cast<std::size_t>(b)], range);
   }
   // The nearest return of the bin and its 8 neighbours (azimuth wraps): a map point at a bin's
   // edge is compared with what the scan saw on either side, and sparse beams leave fewer holes.
@@ -64,12 +65,13 @@ void FreeSpaceCheck::set_scan(const Cloud& scan, const Eigen::Vector3f& viewpoin
   }
 }
 
-FreeSpaceResult FreeSpaceCheck::test(const Cloud& map, const Eigen::Isometry3d& T_world_base) const {
+FreeSpaceResult FreeSpaceCheck::test(const Cloud& map,
+                                     const Eigen::Isometry3d& T_world_base) const {
   FreeSpaceResult out;
   const Eigen::Isometry3f T_base_world = T_world_base.inverse().cast<float>();
-  const std::size_t stride = std::max<std::size_t>(
-      1, (map.size() + static_cast<std::size_t>(config_.max_map_points) - 1) /
-             static_cast<std::size_t>(config_.max_map_points));
+  const std::size_t stride =
+      std::max<std::size_t>(1, (map.size() + static_cast<std::size_t>(config_.max_map_points) - 1) /
+                                   static_cast<std::size_t>(config_.max_map_points));
   for (std::size_t i = 0; i < map.size(); i += stride) {
     float range = 0.0f;
     const int b = bin_of(T_base_world * map.point(i) - viewpoint_, range);

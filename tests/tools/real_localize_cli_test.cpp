@@ -8,9 +8,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iterator>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -69,8 +69,8 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
   const CommandResult eval = run_ishot(
       "eval-localization --db " + (dir / "map.ishotdb").string() + " --query-clouds " +
       (balm / "scans").string() + " --query-poses " + (balm / "poses.txt").string() +
-      " --query-frame-ids " + (balm / "frame_ids.txt").string() + " --query-only 111-175" +
-      clouds + "--query-name balm --out " + (dir / "results").string());
+      " --query-frame-ids " + (balm / "frame_ids.txt").string() + " --query-only 111-175" + clouds +
+      "--query-name balm --out " + (dir / "results").string());
   ASSERT_EQ(eval.exit_code, 0) << eval.out;
   const std::vector<Row> rows = read_scans_csv(dir / "results" / "scans.csv");
   ASSERT_EQ(rows.size(), 33u);
@@ -109,8 +109,7 @@ TEST(RealLocalizeCli, QueryOptionsRefuseBadInput) {
   CommandResult r = run_ishot(
       "build-map --clouds " + (balm / "scans").string() + " --poses " +
       (balm / "poses.txt").string() + " --frame-ids " + (balm / "frame_ids.txt").string() +
-      " --cloud-format pcd --only 26-28,999 --out " +
-                (dir / "m.ishotdb").string());
+      " --cloud-format pcd --only 26-28,999 --out " + (dir / "m.ishotdb").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("--only: frame 999 is not in --clouds"), std::string::npos) << r.out;
   r = run_ishot("build-map --clouds " + (balm / "scans").string() + " --poses " +
@@ -132,8 +131,7 @@ TEST(RealLocalizeCli, QueryOptionsRefuseBadInput) {
   r = run_ishot("eval-localization --db " + (dir / "m.ishotdb").string() + q + " --out " +
                 (dir / "r").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.out.find("--query-clouds needs --query-poses FILE"), std::string::npos)
-      << r.out;
+  EXPECT_NE(r.out.find("--query-clouds needs --query-poses FILE"), std::string::npos) << r.out;
 }
 
 }  // namespace

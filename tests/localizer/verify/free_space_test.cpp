@@ -65,9 +65,9 @@ TEST(FreeSpaceCheck, UnseenDirectionsAndFartherPointsAreNoViolation) {
   FreeSpaceCheck check;
   check.set_scan(scan, Eigen::Vector3f::Zero());
   Cloud map;
-  map.push_back(8.0f, 0.0f, 0.0f, 1.0f);   // behind the wall: hidden, not a violation
-  map.push_back(0.0f, 6.0f, 0.0f, 1.0f);   // to the left: no return there, not tested
-  map.push_back(5.1f, 0.5f, 0.0f, 1.0f);   // on the wall (within the margin)
+  map.push_back(8.0f, 0.0f, 0.0f, 1.0f);  // behind the wall: hidden, not a violation
+  map.push_back(0.0f, 6.0f, 0.0f, 1.0f);  // to the left: no return there, not tested
+  map.push_back(5.1f, 0.5f, 0.0f, 1.0f);  // on the wall (within the margin)
   FreeSpaceResult r = check.test(map, Eigen::Isometry3d::Identity());
   EXPECT_EQ(r.tested, 2);
   EXPECT_EQ(r.violations, 0);
