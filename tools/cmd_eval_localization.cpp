@@ -292,12 +292,12 @@ void run(const Options& o) {
   };
   std::vector<Query> queries;
   for (const std::string& s : o.scans) {
-    const ScanSet set = read_scan_set(s, "--scans");
-    add_set(set.name, "--scans");
-    for (const GroundTruthScan& g : set.scans) {
-      queries.push_back({set.name, g.scan, g.T_world_base, [set, g, &lut] {
-                           return assemble_scan_cloud(set.pcap(g),
-                                                      config::read_mount_yaml(set.mount(g)),
+    const auto set = std::make_shared<const ScanSet>(read_scan_set(s, "--scans"));
+    add_set(set->name, "--scans");
+    for (const GroundTruthScan& g : set->scans) {
+      queries.push_back({set->name, g.scan, g.T_world_base, [set, g, &lut] {
+                           return assemble_scan_cloud(set->pcap(g),
+                                                      config::read_mount_yaml(set->mount(g)),
                                                       lut ? &*lut : nullptr);
                          }});
     }

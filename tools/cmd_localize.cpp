@@ -83,6 +83,7 @@ void run(const Options& o) {
     j += ", \"icp_residual\": " + number(r.icp_residual_m2);
     j += ", \"icp_fitness\": " + number(r.icp_fitness_m2);
     j += ", \"inlier_ratio\": " + number(r.icp_inlier_ratio);
+    j += ", \"free_space_violation\": " + number(r.free_space_violation);
     j += ", \"keypoints\": " + std::to_string(r.keypoints);
     j += ", \"described\": " + std::to_string(r.described);
     j += ", \"decided\": " + std::string(r.decided ? "true" : "false");
@@ -122,7 +123,11 @@ void add_localize_command(CLI::App& app) {
       "places verified again with SHOT at one voxel per metre, ICP accepted only below 0.005 m^2 "
       "(JSON \"dense_fallback\": true), and then a correlative search of its walls and poles over "
       "yaw and +-12 m around each place's centre, ICP from its best poses under the same gate "
-      "(\"searched\": true too). Exit code 0 localized, 1 not, 2 bad input");
+      "(\"searched\": true too). Any other scan that fails gets that search too, both sides "
+      "levelled by their ground, ICP accepted below 0.03 m^2 (\"searched\": true). Every "
+      "accepted pose must be free-space consistent: at most 8 % of the place's points in view may "
+      "lie where the scan saw through (\"free_space_violation\"). Exit code 0 localized, 1 not, "
+      "2 bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
   cmd->add_option("--model", o->model,
                   "Voting model YAML (ishot fit-model); without it plain vote counting");

@@ -142,15 +142,17 @@ struct Localizer::State {
   PointToPlaneIcp probe_icp;
   Cloud probe_source;  // every k-th scan voxel, at most DenseFallbackConfig::probe_points
   std::vector<SearchPose> search_poses;
-  Cloud level_scan;     // the scan levelled (level_for_search), empty when level already
+  Cloud level_scan;  // the scan levelled (level_for_search), empty when level already
   Normals level_normals;
   Eigen::Isometry3d T_level_base = Eigen::Isometry3d::Identity();
   Cloud centre_target;  // the place in the frame of its centre pose (the search's frame)
   Normals centre_normals;
   Cloud target;
   Normals target_normals;
-  FreeSpaceCheck free_space;  // the scan's range image, set in prepare()
+  FreeSpaceCheck free_space;  // the scan's range image, made at the first pose tested
+  bool free_space_ready = false;
   double max_free_space_violation;
+  Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
 
   State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
         PlaceVoter& v, int workers)
@@ -326,11 +328,15 @@ struct Localizer::State {
     r.icp_fitness_m2 = icp_result.fitness_m2;
     r.icp_inlier_ratio = icp_result.inlier_ratio;
     const bool accepted =
-        gate.fitness ? icp_result.accepted
-                     : icp_result.converged &&
-                           icp_result.inlier_ratio >= icp.config().accept_inlier_ratio;
+        gate.fitness
+            ? icp_result.accepted
+            : icp_result.converged && icp_result.inlier_ratio >= icp.config().accept_inlier_ratio;
     if (!accepted || icp_result.residual_m2 > gate.max_residual_m2) return false;
     if (max_free_space_violation < 1.0) {
+      if (!free_space_ready) {  // most scans test one pose, failing ones none
+        free_space.set_scan(prepared.filtered, scan_viewpoint);
+        free_space_ready = true;
+      }
       r.free_space_violation = free_space.test(target, icp_result.T_target_source).ratio();
       if (r.free_space_violation > max_free_space_violation) return false;
     }
@@ -360,13 +366,12 @@ struct Localizer::State {
     if (!R_level_centre.isIdentity()) {
       Eigen::Isometry3d L = Eigen::Isometry3d::Identity();
       L.linear() = R_level_centre;
-      to_frame(L * T_world_centre.inverse(), target, target_normals, centre_target,
-               centre_normals);
+      to_frame(L * T_world_centre.inverse(), target, target_normals, centre_target, centre_normals);
       T_world_centre = T_world_centre * L.inverse();
     }
-    search.run(level_scan.empty() ? prepared.voxels : level_scan, level_scan.empty()
-               ? prepared.normals : level_normals, centre_target, centre_normals, {0.0, 0.0},
-               search_poses);
+    const bool level = level_scan.empty();
+    search.run(level ? prepared.voxels : level_scan, level ? prepared.normals : level_normals,
+               centre_target, centre_normals, {0.0, 0.0}, search_poses);
     r.time_ms.verify += ms_since(t);
     if (search_poses.empty()) return false;
     const int64_t t_icp = platform::monotonic_ns();
@@ -444,7 +449,8 @@ struct Localizer::State {
     prepare_cloud(
         scan, intensity == IntensityChannel::kCalibrated ? calibrated : std::span<const float>(),
         viewpoint, features, pool, prepared);
-    if (max_free_space_violation < 1.0) free_space.set_scan(prepared.filtered, viewpoint);
+    scan_viewpoint = viewpoint;
+    free_space_ready = false;
   }
 };
 

@@ -3,11 +3,11 @@
 // paper's module, Sec. IV-F / V-C) and the rigid transform of the best cluster. Greedy consensus
 // from seeds taken in descriptor-distance order (or by consistency degree, GroupingOrder): a
 // correspondence joins when, with EVERY member, | ||s_i - s_j|| - ||m_i - m_j|| | <
-// consensus_resolution_m and no scan or place keypoint is used twice. Each cluster of >= min_cluster_size gives hypotheses (a Kabsch fit of the cluster, TRIAD
-// rotations of triples of its best members, scored on the cluster); the best is refitted on its
-// inliers among ALL correspondences (residual < inlier_distance_m, one-to-one in descriptor
-// order); the winner has the most inliers; collinear inliers are rejected. See
-// docs/verification.md.
+// consensus_resolution_m and no scan or place keypoint is used twice. Each cluster of >=
+// min_cluster_size gives hypotheses (a Kabsch fit of the cluster, TRIAD rotations of triples of
+// its best members, scored on the cluster); the best is refitted on its inliers among ALL
+// correspondences (residual < inlier_distance_m, one-to-one in descriptor order); the winner has
+// the most inliers; collinear inliers are rejected. See docs/verification.md.
 // Work: O(N^2 / 2) pair tests + O(N log N) + per seed O(N + C N / 64 + H C + R N) for N
 // correspondences (at most max_correspondences, the best by distance), cluster size C, H
 // hypotheses (1 + sample_members choose 3), R refits.

@@ -1,12 +1,12 @@
 #include "localizer/verify/correlative_search.hpp"
 
-#include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
 #include <string>
+
+#include <Eigen/Geometry>
 
 namespace ishot::localizer {
 
@@ -66,9 +66,8 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
   };
   for (std::size_t i = 0; i < scan.size(); ++i) structure += usable(i) ? 1 : 0;
   if (structure < static_cast<std::size_t>(c.min_scan_points)) return;
-  const std::size_t stride =
-      (structure + static_cast<std::size_t>(c.max_scan_points) - 1) /
-      static_cast<std::size_t>(c.max_scan_points);
+  const std::size_t stride = (structure + static_cast<std::size_t>(c.max_scan_points) - 1) /
+                             static_cast<std::size_t>(c.max_scan_points);
   points_.clear();
   double range = 0.0;
   for (std::size_t i = 0, k = 0; i < scan.size(); ++i) {
@@ -171,7 +170,7 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
 Eigen::Matrix3d level_rotation(const Normals& normals, float min_tilt_deg) {
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   for (const double cone_deg : {40.0, 20.0, 10.0}) {
-    const double min_dot = std::cos(cone_deg * M_PI / 180.0);
+    const double min_dot = std::cos(cone_deg * std::numbers::pi / 180.0);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (std::size_t i = 0; i < normals.size(); ++i) {
       if (normals.valid[i] == 0) continue;
@@ -181,7 +180,7 @@ Eigen::Matrix3d level_rotation(const Normals& normals, float min_tilt_deg) {
     if (!(sum.norm() > 0.0)) return Eigen::Matrix3d::Identity();
     up = sum.normalized();
   }
-  const double tilt_deg = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
+  const double tilt_deg = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / std::numbers::pi;
   if (tilt_deg < min_tilt_deg) return Eigen::Matrix3d::Identity();
   return Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 }

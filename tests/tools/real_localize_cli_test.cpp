@@ -54,23 +54,26 @@ std::vector<Row> read_scans_csv(const fs::path& path) {
   return rows;
 }
 
+// " --clouds ... --poses ... --frame-ids ... --cloud-format pcd" of the BALM folder.
+std::string map_clouds(const fs::path& balm) {
+  return " --clouds " + (balm / "scans").string() + " --poses " + (balm / "poses.txt").string() +
+         " --frame-ids " + (balm / "frame_ids.txt").string() + " --cloud-format pcd";
+}
+
 TEST(RealLocalizeCli, BalmYardSharedQueries) {
   ISHOT_SHARED_FILE(root, "real-scans/balm-os0/frame_ids.txt");
   const fs::path balm = root.parent_path();
   const fs::path dir = ishot::test::temp_dir();
-  const std::string clouds = " --cloud-format pcd ";
-  const CommandResult map = run_ishot(
-      "build-map --clouds " + (balm / "scans").string() + " --poses " +
-      (balm / "poses.txt").string() + " --frame-ids " + (balm / "frame_ids.txt").string() +
-      " --only 26-110" + clouds + "--out " + (dir / "map.ishotdb").string());
+  const CommandResult map = run_ishot("build-map" + map_clouds(balm) + " --only 26-110 --out " +
+                                      (dir / "map.ishotdb").string());
   ASSERT_EQ(map.exit_code, 0) << map.out;
   EXPECT_NE(map.out.find("43 places from 43 clouds"), std::string::npos) << map.out;
 
   const CommandResult eval = run_ishot(
       "eval-localization --db " + (dir / "map.ishotdb").string() + " --query-clouds " +
       (balm / "scans").string() + " --query-poses " + (balm / "poses.txt").string() +
-      " --query-frame-ids " + (balm / "frame_ids.txt").string() + " --query-only 111-175" + clouds +
-      "--query-name balm --out " + (dir / "results").string());
+      " --query-frame-ids " + (balm / "frame_ids.txt").string() + " --query-only 111-175" +
+      " --cloud-format pcd --query-name balm --out " + (dir / "results").string());
   ASSERT_EQ(eval.exit_code, 0) << eval.out;
   const std::vector<Row> rows = read_scans_csv(dir / "results" / "scans.csv");
   ASSERT_EQ(rows.size(), 33u);
@@ -105,31 +108,25 @@ TEST(RealLocalizeCli, QueryOptionsRefuseBadInput) {
   ISHOT_SHARED_FILE(root, "real-scans/balm-os0/frame_ids.txt");
   const fs::path balm = root.parent_path();
   const fs::path dir = ishot::test::temp_dir();
-  const std::string q = " --query-clouds " + (balm / "scans").string() + " --cloud-format pcd";
-  CommandResult r = run_ishot(
-      "build-map --clouds " + (balm / "scans").string() + " --poses " +
-      (balm / "poses.txt").string() + " --frame-ids " + (balm / "frame_ids.txt").string() +
-      " --cloud-format pcd --only 26-28,999 --out " + (dir / "m.ishotdb").string());
+  const auto build_map = [&](const std::string& only) {
+    return run_ishot("build-map" + map_clouds(balm) + " --only " + only + " --out " +
+                     (dir / "m.ishotdb").string());
+  };
+  CommandResult r = build_map("26-28,999");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("--only: frame 999 is not in --clouds"), std::string::npos) << r.out;
-  r = run_ishot("build-map --clouds " + (balm / "scans").string() + " --poses " +
-                (balm / "poses.txt").string() + " --frame-ids " +
-                (balm / "frame_ids.txt").string() + " --cloud-format pcd --only 30-28 --out " +
-                (dir / "m.ishotdb").string());
+  r = build_map("30-28");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("runs backwards"), std::string::npos) << r.out;
-  // Without poses the queries have no truth.
-  r = run_ishot("build-map --clouds " + (balm / "scans").string() + " --poses " +
-                (balm / "poses.txt").string() + " --frame-ids " +
-                (balm / "frame_ids.txt").string() + " --cloud-format pcd --only 26,28 --out " +
-                (dir / "m.ishotdb").string());
+  r = build_map("26,28");
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  r = run_ishot("eval-localization --db " + (dir / "m.ishotdb").string() + " --out " +
-                (dir / "r").string());
+  const std::string eval =
+      "eval-localization --db " + (dir / "m.ishotdb").string() + " --out " + (dir / "r").string();
+  r = run_ishot(eval);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("give --scans DIR... and/or --query-clouds"), std::string::npos) << r.out;
-  r = run_ishot("eval-localization --db " + (dir / "m.ishotdb").string() + q + " --out " +
-                (dir / "r").string());
+  // Queries without poses have no truth to be judged by.
+  r = run_ishot(eval + " --query-clouds " + (balm / "scans").string() + " --cloud-format pcd");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("--query-clouds needs --query-poses FILE"), std::string::npos) << r.out;
 }
