@@ -114,9 +114,9 @@ void run(const Options& o) {
   std::vector<Eigen::Vector3d> positions;
   for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
   const std::vector<localizer::PathPlace> plan = localizer::plan_path_places(positions, o.path);
+  // Any sensor's units: the map's own scale unless given (stored; queries use it).
   config.features.ishot.intensity_scale =
-      o.intensity_scale > 0.0f ? o.intensity_scale
-                               : (cloud_format == CloudFormat::kKitti ? 1.0f : 100.0f);
+      o.intensity_scale > 0.0f ? o.intensity_scale : cloud_intensity_scale(clouds, cloud_format);
   // One cloud per place: the 40 m cut around its sensor is the place's own (prepare_cloud).
   // Merged clouds are cut around each one's own sensor here, as a recording's points are.
   const bool merged = o.path.window_m > 0.0f;
@@ -125,23 +125,11 @@ void run(const Options& o) {
   builder.add_metadata("source", o.clouds.clouds);
   for (std::size_t i = 0; i < plan.size(); ++i) {
     const PosedCloudFile& centre = clouds[plan[i].centre];
-    localizer::Place place;
+    localizer::Place place =
+        read_path_place(clouds, plan[i], cloud_format, merged ? kCloudRangeM : 0.0f);
     place.id = static_cast<uint32_t>(centre.frame >= 0 ? centre.frame : static_cast<long>(i));
     if (i > 0 && place.id <= builder.db().place_id.back())
       place.id = builder.db().place_id.back() + 1;
-    place.center_t_ns = static_cast<int64_t>(std::llround(centre.t_s * 1e9));
-    place.T_world_base = centre.T_world_sensor;
-    for (std::size_t member : plan[i].members) {
-      const localizer::Cloud sensor = read_cloud(clouds[member].file, cloud_format);
-      const Eigen::Isometry3f T = clouds[member].T_world_sensor.cast<float>();
-      place.cloud.reserve(place.cloud.size() + sensor.size());
-      for (std::size_t k = 0; k < sensor.size(); ++k) {
-        const Eigen::Vector3f p_sensor = sensor.point(k);
-        if (merged && !(p_sensor.squaredNorm() <= kCloudRangeM * kCloudRangeM)) continue;
-        const Eigen::Vector3f p = T * p_sensor;
-        place.cloud.push_back(p.x(), p.y(), p.z(), sensor.intensity[k]);
-      }
-    }
     builder.add_place(place, centre.T_world_sensor.translation().cast<float>(), pool);
     progress(i + 1, plan.size());
   }
@@ -189,7 +177,8 @@ void add_build_map_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--intensity-scale", o->intensity_scale,
                   "ISHOT intensity difference mapped to the last bin [intensity units] "
-                  "(default: 100 raw VLP-16, 1 for KITTI reflectance)");
+                  "(default: 100 for a recording's VLP-16 bytes; for --clouds the 99.9th "
+                  "percentile of the clouds' intensities, stored in the database)");
   cmd->add_option("--out", o->out, "Database file (e.g. map.ishotdb)")->required();
   cmd->add_option("--threads", o->threads, "Worker threads (default: the machine's cores)")
       ->capture_default_str();

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -30,6 +31,7 @@
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
 #include "tools/map_inputs.hpp"
+#include "tools/posed_clouds.hpp"
 #include "tools/replay_options.hpp"
 
 namespace ishot::tools {
@@ -42,12 +44,26 @@ using localizer::IntensityChannel;
 
 constexpr const char* kDefaultDescriptors = "ishot,ishot-c,shot,fpfh,usc";
 
+// A map cloud is cut at this range around its own sensor, as a recording's places are.
+constexpr float kCloudRangeM = 40.0f;
+
 // Setup errors of this command: printed with the command's name, exit code 2.
 using EvalInputError = ToolInputError;
 
 double seconds_since(int64_t start_ns) {
   return static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9;
 }
+
+// One query with its ground truth: a static scan of a recorded set, or a posed cloud.
+struct Query {
+  int scan = 0;  // the scan's number in its set, or the cloud's frame number
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+  std::function<ScanCloud()> load;
+};
+struct QuerySet {
+  std::string name;  // the result key
+  std::vector<Query> queries;
+};
 
 // Per descriptor and scan set: the records and the costs.
 struct SetResult {
@@ -94,7 +110,7 @@ std::string optional_number(const std::optional<double>& v) {
 
 // The JSON document; `full` adds the counts and sizes (results.json), without them it is the
 // --json schema {"descriptors": {NAME: {SET: {auc, rel_auc_vs_shot, time_per_scan_s, curve}}}}.
-std::string results_json(const std::vector<DescriptorRun>& runs, const std::vector<ScanSet>& sets,
+std::string results_json(const std::vector<DescriptorRun>& runs, const std::vector<QuerySet>& sets,
                          const DescriptorRun* shot, std::size_t places, bool full,
                          const std::string& settings = {}) {
   std::string j = "{\"descriptors\": {";
@@ -146,8 +162,14 @@ std::string results_json(const std::vector<DescriptorRun>& runs, const std::vect
 }
 
 struct Options {
-  std::string map;
-  std::vector<std::string> scans;
+  std::string map;                 // a recorded mapping drive, or ...
+  PosedCloudOptions map_clouds;    // ... posed clouds (--clouds, --poses, ...)
+  localizer::PathPlaceConfig path;  // their places (--place-spacing-m, --place-window-m)
+  std::vector<std::string> scans;  // recorded query sets, and/or ...
+  PosedCloudOptions query;         // ... posed query clouds (--query-clouds, ...)
+  std::string query_name;
+  CloudFormatOptions format;
+  float intensity_scale = 0.0f;  // 0: 100 for a recording map, the map's own for clouds
   std::string descriptors = kDefaultDescriptors;
   std::string intensity;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -161,43 +183,127 @@ struct Options {
 };
 
 // The knobs of this run, so that a results.json says what it measured.
-std::string settings_json(const Options& o) {
-  const localizer::IssConfig& iss = o.features.iss;
+std::string settings_json(const Options& o, const localizer::FeatureConfig& features) {
+  const localizer::IssConfig& iss = features.iss;
   const auto setting = [](double v) {  // the configs are float: 1.2, not 1.20000005
     char text[32];
     std::snprintf(text, sizeof text, "%.7g", v);
     return std::string(text);
   };
+  const std::string places =
+      o.map.empty() ? ", \"place_window_m\": " + setting(o.path.window_m)
+                    : ", \"place_half_window_s\": " +
+                          setting(static_cast<double>(o.places.half_window_ns) * 1e-9);
   return ", \"tp_radius_m\": " + setting(o.tp_radius_m) +
-         ", \"settings\": {\"place_spacing_m\": " + setting(o.places.spacing_m) +
-         ", \"place_half_window_s\": " +
-         setting(static_cast<double>(o.places.half_window_ns) * 1e-9) +
+         ", \"settings\": {\"place_spacing_m\": " + setting(o.places.spacing_m) + places +
          ", \"iss_non_max_radius_m\": " + setting(iss.non_max_radius_m) +
          ", \"iss_border_radius_m\": " + setting(iss.border_radius_m) +
          ", \"iss_min_l3_over_l1\": " + setting(iss.min_l3_over_l1) +
          ", \"iss_density_radius_m\": " + setting(iss.density_radius_m) +
-         ", \"intensity_weight\": " + setting(o.features.ishot.intensity_weight) +
-         ", \"intensity_scale\": " + setting(o.features.ishot.intensity_scale) +
-         ", \"calibrated_intensity_scale\": " + setting(o.features.calibrated_intensity_scale) +
+         ", \"intensity_weight\": " + setting(features.ishot.intensity_weight) +
+         ", \"intensity_scale\": " + setting(features.ishot.intensity_scale) +
+         ", \"calibrated_intensity_scale\": " + setting(features.calibrated_intensity_scale) +
          "}";
+}
+
+// The map's places (world frame) with the sensor position each was seen from.
+struct MapPlaces {
+  std::vector<localizer::Place> places;
+  std::vector<Eigen::Vector3f> viewpoints;
+  unsigned long long points = 0;  // assembled or read, before the voxel grid
+  bool from_clouds = false;
+};
+
+// A recorded mapping drive cut into places along its trajectory (paper Sec. III-B).
+MapPlaces read_recording_map(const Options& o, const calib::IntensityLut* lut) {
+  const fs::path map_dir(o.map);
+  const calib::MountModel mount = config::read_mount_yaml(map_dir / "mount.yaml");
+  const calib::Trajectory trajectory = calib::read_tum(map_dir / "trajectory.tum");
+  std::fprintf(stderr, "eval-descriptors: assembling the map drive %s\n",
+               (map_dir / "drive.pcap").c_str());
+  MapDrive drive = cut_map_drive(map_dir / "drive.pcap", mount, trajectory, lut, o.places);
+  if (drive.points == 0) throw EvalInputError("--map: the drive assembled no points");
+  MapPlaces map;
+  map.points = drive.points;
+  map.places = std::move(drive.places);
+  const Eigen::Vector3d sensor_in_base = mount.T_base_mount.translation();
+  for (const localizer::Place& place : map.places) {
+    map.viewpoints.push_back((place.T_world_base * sensor_in_base).cast<float>());
+  }
+  return map;
+}
+
+// Posed clouds cut into places along their path (as build-map --clouds), ids = indices.
+MapPlaces read_cloud_map(const Options& o) {
+  const std::vector<PosedCloudFile> clouds = list_posed_clouds(o.map_clouds, o.format, "");
+  const CloudFormat format = parse_cloud_format(o.format.cloud_format);
+  std::vector<Eigen::Vector3d> positions;
+  for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
+  MapPlaces map;
+  map.from_clouds = true;
+  for (const localizer::PathPlace& plan : localizer::plan_path_places(positions, o.path)) {
+    // Each cloud cut at the 40 m of a recording's places around its own sensor.
+    localizer::Place place = read_path_place(clouds, plan, format, kCloudRangeM);
+    place.id = static_cast<uint32_t>(map.places.size());
+    map.points += place.cloud.size();
+    map.viewpoints.push_back(clouds[plan.centre].T_world_sensor.translation().cast<float>());
+    map.places.push_back(std::move(place));
+  }
+  return map;
+}
+
+// --scans and --query-clouds as query sets, every file checked.
+std::vector<QuerySet> read_query_sets(const Options& o, const calib::IntensityLut* lut) {
+  std::vector<QuerySet> sets;
+  const auto add_set = [&](const std::string& name, const std::string& option) {
+    for (const QuerySet& other : sets) {
+      if (other.name == name) {
+        throw EvalInputError(option + ": two sets named " + name +
+                             " (the folder name is the result key)");
+      }
+    }
+    sets.push_back({name, {}});
+    return &sets.back();
+  };
+  for (const std::string& s : o.scans) {
+    const auto set = std::make_shared<const ScanSet>(read_scan_set(s, "--scans"));
+    QuerySet* q = add_set(set->name, "--scans");
+    for (const GroundTruthScan& g : set->scans) {
+      q->queries.push_back({g.scan, g.T_world_base, [set, g, lut] {
+                              return assemble_scan_cloud(
+                                  set->pcap(g), config::read_mount_yaml(set->mount(g)), lut);
+                            }});
+    }
+  }
+  if (!o.query.clouds.empty()) {
+    const std::string name =
+        o.query_name.empty() ? fs::path(o.query.clouds).lexically_normal().filename().string()
+                             : o.query_name;
+    QuerySet* q = add_set(name.empty() ? "clouds" : name, "--query-clouds");
+    const CloudFormat format = parse_cloud_format(o.format.cloud_format);
+    for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
+      q->queries.push_back({static_cast<int>(c.frame), c.T_world_sensor, [c, format] {
+                              ScanCloud scan;
+                              scan.cloud = read_cloud(c.file, format);  // sensor frame = base
+                              return scan;
+                            }});
+    }
+  }
+  if (sets.empty()) throw EvalInputError("give --scans and/or --query-clouds with --query-poses");
+  return sets;
 }
 
 void run(const Options& o) {
   // --- Inputs, all checked before any work.
-  const fs::path map_dir(o.map);
-  require_file(map_dir / "drive.pcap", "--map");
-  require_file(map_dir / "trajectory.tum", "--map");
-  require_file(map_dir / "mount.yaml", "--map");
-  std::vector<ScanSet> sets;
-  for (const std::string& s : o.scans) {
-    ScanSet set = read_scan_set(s, "--scans");
-    for (const ScanSet& other : sets) {
-      if (other.name == set.name) {
-        throw EvalInputError("--scans: two sets named " + set.name +
-                             " (the folder name is the result key)");
-      }
-    }
-    sets.push_back(std::move(set));
+  const bool map_from_clouds = !o.map_clouds.clouds.empty();
+  if (map_from_clouds == !o.map.empty()) {
+    throw EvalInputError("give either --map DIR or --clouds DIR with --poses FILE");
+  }
+  if (!map_from_clouds) {
+    const fs::path map_dir(o.map);
+    require_file(map_dir / "drive.pcap", "--map");
+    require_file(map_dir / "trajectory.tum", "--map");
+    require_file(map_dir / "mount.yaml", "--map");
   }
   std::vector<DescriptorRun> runs;
   {
@@ -234,26 +340,29 @@ void run(const Options& o) {
   }
   if (o.threads < 1 || o.threads > 256) throw EvalInputError("--threads must be 1..256");
   if (!(o.tp_radius_m > 0.0)) throw EvalInputError("--tp-radius-m must be > 0");
+  if (lut && (map_from_clouds || !o.query.clouds.empty())) {
+    throw EvalInputError("--intensity applies to recordings (per-beam LUT), not to clouds");
+  }
+  const std::vector<QuerySet> sets = read_query_sets(o, lut ? &*lut : nullptr);
+  const int64_t map_start_ns = platform::monotonic_ns();
+  const MapPlaces map =
+      map_from_clouds ? read_cloud_map(o) : read_recording_map(o, lut ? &*lut : nullptr);
+  const std::vector<localizer::Place>& places = map.places;
+  const double map_assembly_s = seconds_since(map_start_ns);
   const fs::path out_dir(o.out);
   fs::create_directories(out_dir);
-
-  const localizer::FeatureConfig& features = o.features;
+  localizer::FeatureConfig features = o.features;
+  // Raw VLP-16 bytes keep the paper's 100; clouds of any sensor get their map's own scale.
+  if (o.intensity_scale > 0.0f) {
+    features.ishot.intensity_scale = o.intensity_scale;
+  } else if (map_from_clouds) {
+    features.ishot.intensity_scale = cloud_intensity_scale(
+        list_posed_clouds(o.map_clouds, o.format, ""), parse_cloud_format(o.format.cloud_format));
+  }
   localizer::FeatureConfig place_features = features;
   place_features.max_range_m = 0.0f;  // the place cut already dropped measurements beyond 40 m
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-eval", -1});
   localizer::Matcher matcher(localizer::MatcherConfig{}, pool.size());
-
-  // --- Map: assemble the drive in the world frame into the place cutter (paper Sec. III-B).
-  const int64_t map_start_ns = platform::monotonic_ns();
-  const calib::MountModel map_mount = config::read_mount_yaml(map_dir / "mount.yaml");
-  const calib::Trajectory trajectory = calib::read_tum(map_dir / "trajectory.tum");
-  std::fprintf(stderr, "eval-descriptors: assembling the map drive %s\n",
-               (map_dir / "drive.pcap").c_str());
-  const MapDrive drive = cut_map_drive(map_dir / "drive.pcap", map_mount, trajectory,
-                                       lut ? &*lut : nullptr, localizer::PlaceCutConfig{});
-  if (drive.points == 0) throw EvalInputError("--map: the drive assembled no points");
-  const std::vector<localizer::Place>& places = drive.places;
-  const double map_assembly_s = seconds_since(map_start_ns);
 
   // --- Database: every place prepared once, described with each descriptor.
   for (DescriptorRun& r : runs) {
@@ -268,12 +377,11 @@ void run(const Options& o) {
   localizer::PreparedCloud prepared;
   localizer::DescriptorBlock block;
   std::size_t place_keypoints = 0;
-  const Eigen::Vector3d sensor_in_base = map_mount.T_base_mount.translation();
-  for (const localizer::Place& place : places) {
-    std::fprintf(stderr, "\reval-descriptors: describing place %u/%zu", place.id + 1,
-                 places.size());
+  for (std::size_t i = 0; i < places.size(); ++i) {
+    const localizer::Place& place = places[i];
+    std::fprintf(stderr, "\reval-descriptors: describing place %zu/%zu", i + 1, places.size());
     if (place.cloud.empty()) continue;
-    const Eigen::Vector3f viewpoint = (place.T_world_base * sensor_in_base).cast<float>();
+    const Eigen::Vector3f& viewpoint = map.viewpoints[i];
     localizer::prepare_cloud(
         place.cloud,
         lut ? std::span<const float>(place.intensity_calibrated) : std::span<const float>(),
@@ -297,13 +405,12 @@ void run(const Options& o) {
   std::vector<localizer::Match2> matches;
   std::size_t flagged_scans = 0;
   for (std::size_t s = 0; s < sets.size(); ++s) {
-    const ScanSet& set = sets[s];
-    for (std::size_t k = 0; k < set.scans.size(); ++k) {
-      const GroundTruthScan& g = set.scans[k];
+    const QuerySet& set = sets[s];
+    for (std::size_t k = 0; k < set.queries.size(); ++k) {
+      const Query& g = set.queries[k];
       std::fprintf(stderr, "\reval-descriptors: %s scan %zu/%zu", set.name.c_str(), k + 1,
-                   set.scans.size());
-      const calib::MountModel mount = config::read_mount_yaml(set.mount(g));
-      const ScanCloud scan = assemble_scan_cloud(set.pcap(g), mount, lut ? &*lut : nullptr);
+                   set.queries.size());
+      const ScanCloud scan = g.load();
       if (!scan.report.ok()) ++flagged_scans;
       localizer::prepare_cloud(scan.cloud, scan.intensity_calibrated, scan.viewpoint, features,
                                pool, prepared);
@@ -361,13 +468,13 @@ void run(const Options& o) {
   {
     const fs::path json_path = out_dir / "results.json";
     std::ofstream out(json_path);
-    out << results_json(runs, sets, shot, places.size(), true, settings_json(o));
+    out << results_json(runs, sets, shot, places.size(), true, settings_json(o, features));
     if (!out) throw std::runtime_error(json_path.string() + ": cannot write");
   }
   std::fprintf(stderr,
                "eval-descriptors: %zu places from %llu map points (%.1f s); %zu place keypoints; "
                "%zu flagged scans; results in %s\n",
-               places.size(), static_cast<unsigned long long>(drive.points), map_assembly_s,
+               places.size(), map.points, map_assembly_s,
                place_keypoints, flagged_scans, out_dir.c_str());
   if (o.json) {
     std::fputs(results_json(runs, sets, shot, places.size(), false).c_str(), stdout);
@@ -408,14 +515,18 @@ void add_eval_descriptors_command(CLI::App& app) {
       "(0.01 steps, extended down to the smallest tau), AUC = trapezoid area (fractions). "
       "Writes RESULTS_DIR/pr_<set>.csv, pr_<set>.png, results.json; exit code 2 on bad input");
   cmd->add_option("--map", o->map,
-                  "Map folder: drive.pcap, trajectory.tum (T_world_base), mount.yaml")
-      ->required();
+                  "Map folder: drive.pcap, trajectory.tum (T_world_base), mount.yaml; or the "
+                  "map from posed clouds (--clouds with --poses)");
+  add_posed_cloud_options(*cmd, o->map_clouds, "");
   cmd->add_option(
          "--scans", o->scans,
          "Scan set folders (each: scan_NNN.pcap, ground_truth.csv, and scan_NNN.mount.yaml "
          "or else the set's mount.yaml); the folder name is the set's key")
-      ->required()
       ->expected(1, -1);
+  add_posed_cloud_options(*cmd, o->query, "query-");
+  cmd->add_option("--query-name", o->query_name,
+                  "The cloud queries' set key (default: the --query-clouds folder's name)");
+  add_cloud_format_options(*cmd, o->format);
   cmd->add_option(
          "--descriptors", o->descriptors,
          "Comma-separated, from shot, ishot, ishot-c, fpfh, usc, gestalt3d, nbld (its bits "
@@ -432,8 +543,19 @@ void add_eval_descriptors_command(CLI::App& app) {
                   "True positive: matched place centre within this distance of the ground truth "
                   "[m] (paper: 5)")
       ->capture_default_str();
-  cmd->add_option("--place-spacing-m", o->places.spacing_m,
-                  "Travelled distance between place centres [m]")
+  cmd->add_option_function<float>(
+         "--place-spacing-m",
+         [o](float m) {
+           o->places.spacing_m = m;
+           o->path.spacing_m = m;
+         },
+         "Travelled distance between place centres [m] (default 5; --clouds: with "
+         "--place-window-m > 0)")
+      ->check(CLI::Range(0.1, 1000.0));
+  cmd->add_option("--place-window-m", o->path.window_m,
+                  "--clouds: each place merges the clouds within this path distance of its centre "
+                  "[m]; 0 = one place per cloud")
+      ->check(CLI::Range(0.0, 1000.0))
       ->capture_default_str();
   cmd->add_option_function<double>(
       "--place-window-s",
@@ -454,9 +576,11 @@ void add_eval_descriptors_command(CLI::App& app) {
   cmd->add_option("--intensity-weight", o->features.ishot.intensity_weight,
                   "ISHOT: weight w of the intensity half (shape half sqrt(1 - w^2)), 0..1")
       ->capture_default_str();
-  cmd->add_option("--intensity-scale", o->features.ishot.intensity_scale,
-                  "ISHOT: raw intensity difference mapped to the histogram's edge")
-      ->capture_default_str();
+  cmd->add_option("--intensity-scale", o->intensity_scale,
+                  "ISHOT: raw intensity difference mapped to the histogram's edge [intensity "
+                  "units] (default: 100 for a recording's VLP-16 bytes; for --clouds the 99.9th "
+                  "percentile of the map's intensities)")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--calibrated-intensity-scale", o->features.calibrated_intensity_scale,
                   "ISHOT-C: calibrated intensity difference mapped to the histogram's edge")
       ->capture_default_str();

@@ -239,7 +239,9 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
   csv << "set,scan,success,status,place_id,probability,translation_error_m,rotation_error_deg,"
          "icp_residual_m2,icp_fitness_m2,keypoints,described,decided,candidates,prepare_ms,"
          "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms,icp_inlier_ratio,grouping_"
-         "inliers,dense_fallback,searched,coverage,wrong,free_space_violation\n";
+         "inliers,dense_fallback,searched,coverage,wrong,free_space_violation,refused_no_start,"
+         "refused_probe,refused_icp,refused_residual,refused_degenerate,refused_free_space,"
+         "icp_weakest_constraint\n";
   for (const ScanResult* r : results) {
     const ScanResult& s = *r;
     const auto& m = s.r.time_ms;
@@ -251,7 +253,10 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
         << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify << ',' << m.icp << ','
         << m.total << ',' << s.r.icp_inlier_ratio << ',' << s.r.grouping_inliers << ','
         << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << ',' << s.coverage
-        << ',' << (s.wrong ? 1 : 0) << ',' << s.r.free_space_violation << '\n';
+        << ',' << (s.wrong ? 1 : 0) << ',' << s.r.free_space_violation << ','
+        << s.r.refused.no_start << ',' << s.r.refused.probe << ',' << s.r.refused.icp << ','
+        << s.r.refused.residual << ',' << s.r.refused.degenerate << ','
+        << s.r.refused.free_space << ',' << s.r.icp_weakest_constraint << '\n';
   }
   if (!csv) throw std::runtime_error(path.string() + ": cannot write");
 }

@@ -90,6 +90,12 @@ void run(const Options& o) {
     j += ", \"candidates_tried\": " + std::to_string(r.candidates_tried);
     j += ", \"dense_fallback\": " + std::string(r.dense_fallback ? "true" : "false");
     j += ", \"searched\": " + std::string(r.searched ? "true" : "false");
+    const localizer::Refusals& f = r.refused;
+    j += ", \"refused\": {\"no_start\": " + std::to_string(f.no_start) +
+         ", \"probe\": " + std::to_string(f.probe) + ", \"icp\": " + std::to_string(f.icp) +
+         ", \"residual\": " + std::to_string(f.residual) +
+         ", \"degenerate\": " + std::to_string(f.degenerate) +
+         ", \"free_space\": " + std::to_string(f.free_space) + "}";
     const auto& m = r.time_ms;
     j += ", \"time_ms\": {\"prepare\": " + number(m.prepare) +
          ", \"describe\": " + number(m.describe) + ", \"match\": " + number(m.match) +
@@ -104,6 +110,13 @@ void run(const Options& o) {
         localizer::to_string(r.status), r.place_id, r.probability, t.x(), t.y(), t.z(), q.x(),
         q.y(), q.z(), q.w(), r.icp_residual_m2, r.icp_fitness_m2, r.described, r.keypoints,
         r.candidates_tried, r.time_ms.total);
+    if (!r.success && r.candidates_tried > 0) {
+      const localizer::Refusals& f = r.refused;
+      std::printf(
+          "refused by: no start %d (no consistent cluster / search pose), probe %d, ICP %d "
+          "(not converged, inliers, fitness), residual %d, degenerate %d, free space %d\n",
+          f.no_start, f.probe, f.icp, f.residual, f.degenerate, f.free_space);
+    }
   }
   if (!r.success) throw CLI::RuntimeError(1);
 }
@@ -126,7 +139,9 @@ void add_localize_command(CLI::App& app) {
       "(\"searched\": true too). Any other scan that fails gets that search too, both sides "
       "levelled by their ground, ICP accepted below 0.03 m^2 (\"searched\": true). Every "
       "accepted pose must be free-space consistent: at most 8 % of the place's points in view may "
-      "lie where the scan saw through (\"free_space_violation\"). Exit code 0 localized, 1 not, "
+      "lie where the scan saw through (\"free_space_violation\"). Every refusal is counted at the "
+      "gate that stopped it (\"refused\": no_start, probe, icp, residual, degenerate, free_space; printed "
+      "for a scan that is not localized). Exit code 0 localized, 1 not, "
       "2 bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
   cmd->add_option("--model", o->model,

@@ -55,6 +55,11 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
                  "the scan's view lie where the scan looked through (1 = no test)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd.add_option("--min-constraint", o.config.min_weakest_constraint,
+                 "Acceptance: refuse a pose whose ICP inliers constrain its weakest direction "
+                 "less than this (share of full constraint, 0..1/3; 0 = no test)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   cmd.add_flag("--search-every-scan,!--no-search-every-scan", o.config.search_every_scan,
                "Give every scan that fails its verifications the correlative search (yaw x +-12 m "
                "around each verified place, both sides levelled by their ground); default on");

@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include <CLI/CLI.hpp>
 
+#include "localizer/features/intensity_scale.hpp"
 #include "tools/map_inputs.hpp"
 
 namespace ishot::tools {
@@ -162,6 +165,45 @@ std::vector<PosedCloudFile> list_posed_clouds(const PosedCloudOptions& o,
     if (out.empty()) throw ToolInputError(only_opt + ": no cloud of " + clouds_opt + " selected");
   }
   return out;
+}
+
+localizer::Place read_path_place(const std::vector<PosedCloudFile>& clouds,
+                                 const localizer::PathPlace& plan, CloudFormat format,
+                                 float cut_range_m) {
+  const PosedCloudFile& centre = clouds.at(plan.centre);
+  localizer::Place place;
+  place.center_t_ns = static_cast<int64_t>(std::llround(centre.t_s * 1e9));
+  place.T_world_base = centre.T_world_sensor;
+  const float cut2 = cut_range_m * cut_range_m;
+  for (std::size_t member : plan.members) {
+    const localizer::Cloud sensor = read_cloud(clouds.at(member).file, format);
+    const Eigen::Isometry3f T = clouds[member].T_world_sensor.cast<float>();
+    place.cloud.reserve(place.cloud.size() + sensor.size());
+    for (std::size_t k = 0; k < sensor.size(); ++k) {
+      const Eigen::Vector3f p_sensor = sensor.point(k);
+      if (cut_range_m > 0.0f && !(p_sensor.squaredNorm() <= cut2)) continue;
+      const Eigen::Vector3f p = T * p_sensor;
+      place.cloud.push_back(p.x(), p.y(), p.z(), sensor.intensity[k]);
+    }
+  }
+  return place;
+}
+
+float cloud_intensity_scale(const std::vector<PosedCloudFile>& clouds, CloudFormat format,
+                            std::size_t max_clouds) {
+  if (clouds.empty() || max_clouds == 0) throw ToolInputError("no clouds for the intensity scale");
+  const std::size_t stride = (clouds.size() + max_clouds - 1) / max_clouds;
+  std::vector<float> intensities;
+  for (std::size_t i = 0; i < clouds.size(); i += stride) {
+    const localizer::Cloud cloud = read_cloud(clouds[i].file, format);
+    intensities.insert(intensities.end(), cloud.intensity.begin(), cloud.intensity.end());
+  }
+  try {
+    return localizer::intensity_scale_from(intensities);
+  } catch (const std::invalid_argument& e) {
+    throw ToolInputError(std::string("the map's clouds: ") + e.what() +
+                         "; give --intensity-scale");
+  }
 }
 
 }  // namespace ishot::tools

@@ -12,6 +12,8 @@
 
 #include <Eigen/Geometry>
 
+#include "localizer/places/path_places.hpp"
+#include "localizer/places/place_cut.hpp"
 #include "tools/cloud_files.hpp"
 
 namespace CLI {
@@ -43,6 +45,18 @@ struct PosedCloudFile {
 [[nodiscard]] std::vector<PosedCloudFile> list_posed_clouds(const PosedCloudOptions& o,
                                                             const CloudFormatOptions& f,
                                                             const std::string& prefix);
+
+// One place of a cloud sequence's path plan (localizer::plan_path_places): the pose and time of
+// its centre cloud, the points of its member clouds in the world frame, each member cut first
+// at cut_range_m around its own sensor (0 = no cut). The id is left 0 for the caller.
+[[nodiscard]] localizer::Place read_path_place(const std::vector<PosedCloudFile>& clouds,
+                                               const localizer::PathPlace& plan,
+                                               CloudFormat format, float cut_range_m);
+
+// ISHOT's intensity scale of a map made of these clouds (localizer::intensity_scale_from) over
+// the raw intensities of up to max_clouds of them, evenly spread (reading them is the cost).
+[[nodiscard]] float cloud_intensity_scale(const std::vector<PosedCloudFile>& clouds,
+                                          CloudFormat format, std::size_t max_clouds = 64);
 
 // "0,94,198" or ranges "111-175,180": the frames listed. A range keeps the frames found in it;
 // a single number must be found (list_posed_clouds checks).

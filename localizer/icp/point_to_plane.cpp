@@ -260,6 +260,10 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
   result.fitness_m2 =
       total.finite > 0 ? total.fitness_sum_m2 / static_cast<double>(total.finite) : 0.0;
   result.inlier_ratio = static_cast<double>(total.inliers) / static_cast<double>(n);
+  if (total.weight_sum > 0.0) {
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(total.H, Eigen::EigenvaluesOnly);
+    result.weakest_constraint = std::max(0.0, eig.eigenvalues()(0) / total.weight_sum);
+  }
   result.accepted = result.converged && result.residual_m2 <= config_.accept_residual_m2 &&
                     result.inlier_ratio >= config_.accept_inlier_ratio &&
                     result.fitness_m2 <= config_.accept_fitness_m2;

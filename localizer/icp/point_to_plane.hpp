@@ -66,6 +66,12 @@ struct IcpResult {
   std::size_t correspondences = 0;  // inliers: NN within max_correspondence_m with a valid normal
   int iterations = 0;               // Gauss-Newton steps taken
   int degenerate_dofs = 0;          // directions left unconstrained in the last step (0..6)
+  // How well the inliers pin the returned pose down in its weakest direction: the smallest
+  // eigenvalue of the weighted normal equations (rotation scaled by the source's rms radius, so
+  // both blocks are in metres) over the sum of weights. 1/3 for normals spread evenly in 3D,
+  // 0 for a direction no plane constrains (a corridor's length, a single plane's in-plane
+  // motion); 0 without inliers.
+  double weakest_constraint = 0.0;
 };
 
 class PointToPlaneIcp {

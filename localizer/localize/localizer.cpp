@@ -152,6 +152,7 @@ struct Localizer::State {
   FreeSpaceCheck free_space;  // the scan's range image, made at the first pose tested
   bool free_space_ready = false;
   double max_free_space_violation;
+  double min_weakest_constraint;
   Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
 
   State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
@@ -167,7 +168,8 @@ struct Localizer::State {
         search(c.dense_fallback.search),
         probe_icp(c.dense_fallback.probe),
         free_space(c.free_space),
-        max_free_space_violation(c.max_free_space_violation) {}
+        max_free_space_violation(c.max_free_space_violation),
+        min_weakest_constraint(c.min_weakest_constraint) {}
 
   // ISHOT(-C) of prepared.keypoints[order[begin..end)] into batch_block.
   void describe_batch(std::size_t begin, std::size_t end, platform::WorkerPool& pool) {
@@ -306,7 +308,10 @@ struct Localizer::State {
   // ICP from the grouping's transform, when it found one, accepted by `gate`.
   bool refine(const PlaceScore& candidate, const Acceptance& gate, platform::WorkerPool& pool,
               LocalizeResult& r) {
-    if (!group.found()) return false;
+    if (!group.found()) {
+      ++r.refused.no_start;
+      return false;
+    }
     const int64_t t = platform::monotonic_ns();
     load_target(candidate.place);
     const NeighborSearch target_search(target);
@@ -327,18 +332,34 @@ struct Localizer::State {
     r.icp_residual_m2 = icp_result.residual_m2;
     r.icp_fitness_m2 = icp_result.fitness_m2;
     r.icp_inlier_ratio = icp_result.inlier_ratio;
-    const bool accepted =
-        gate.fitness
-            ? icp_result.accepted
-            : icp_result.converged && icp_result.inlier_ratio >= icp.config().accept_inlier_ratio;
-    if (!accepted || icp_result.residual_m2 > gate.max_residual_m2) return false;
+    r.icp_weakest_constraint = icp_result.weakest_constraint;
+    // IcpResult::accepted, its residual test apart (the gate's own, counted on its own).
+    const IcpConfig& icp_config = icp.config();
+    const bool accepted = icp_result.converged &&
+                          icp_result.inlier_ratio >= icp_config.accept_inlier_ratio &&
+                          (!gate.fitness || icp_result.fitness_m2 <= icp_config.accept_fitness_m2);
+    if (!accepted) {
+      ++r.refused.icp;
+      return false;
+    }
+    if (icp_result.residual_m2 > gate.max_residual_m2) {
+      ++r.refused.residual;
+      return false;
+    }
+    if (icp_result.weakest_constraint < min_weakest_constraint) {
+      ++r.refused.degenerate;
+      return false;
+    }
     if (max_free_space_violation < 1.0) {
       if (!free_space_ready) {  // most scans test one pose, failing ones none
         free_space.set_scan(prepared.filtered, scan_viewpoint);
         free_space_ready = true;
       }
       r.free_space_violation = free_space.test(target, icp_result.T_target_source).ratio();
-      if (r.free_space_violation > max_free_space_violation) return false;
+      if (r.free_space_violation > max_free_space_violation) {
+        ++r.refused.free_space;
+        return false;
+      }
     }
     r.success = true;
     r.status = LocalizeStatus::kLocalized;
@@ -373,11 +394,18 @@ struct Localizer::State {
     search.run(level ? prepared.voxels : level_scan, level ? prepared.normals : level_normals,
                centre_target, centre_normals, {0.0, 0.0}, search_poses);
     r.time_ms.verify += ms_since(t);
-    if (search_poses.empty()) return false;
+    if (search_poses.empty()) {
+      ++r.refused.no_start;
+      return false;
+    }
     const int64_t t_icp = platform::monotonic_ns();
     const NeighborSearch target_search(target);
     r.time_ms.icp += ms_since(t_icp);
     r.grouping_inliers = 0;
+    // A probe's 12 sparse iterations end no lower than the full ICP would: a probe gate under
+    // the acceptance gate drops poses it would take (BALM's off-route true poses probe at
+    // 0.017-0.033 m^2, their full ICP ends at 0.014-0.018).
+    const double probe_gate_m2 = std::max(dense.probe_residual_m2, gate.max_residual_m2);
     for (const SearchPose& p : search_poses) {
       Eigen::Isometry3d T_centre_base = Eigen::Isometry3d::Identity();
       T_centre_base.linear() =
@@ -389,7 +417,10 @@ struct Localizer::State {
       const IcpResult probe = probe_icp.align(probe_source, target, target_normals, target_search,
                                               T_world_centre * T_centre_base * T_level_base, pool);
       r.time_ms.icp += ms_since(t_probe);
-      if (probe.correspondences == 0 || probe.residual_m2 > dense.probe_residual_m2) continue;
+      if (probe.correspondences == 0 || probe.residual_m2 > probe_gate_m2) {
+        ++r.refused.probe;
+        continue;
+      }
       if (align(candidate, probe.T_target_source, target_search, gate, pool, r)) return true;
     }
     return false;

@@ -51,7 +51,8 @@ namespace ishot::localizer {
 // Still failing, the first search_places of those places get a correlative search of the scan's
 // vertical structure around their centre (localizer/verify/correlative_search.hpp): from each
 // of its poses a probe ICP on probe_points scan voxels, and the full ICP from the probes whose
-// residual is at most probe_residual_m2, accepted as above. The fallback's acceptance has no
+// residual is at most probe_residual_m2 (or the acceptance's residual gate, when that is looser),
+// accepted as above. The fallback's acceptance has no
 // fitness test (localizer.cpp: Acceptance).
 struct DenseFallbackConfig {
   int below_keypoints = 60;           // scans with fewer keypoints get it (0 = never)
@@ -61,7 +62,7 @@ struct DenseFallbackConfig {
   CorrelativeSearchConfig search;     // its poses: 4 per place within +-12 m of the centre
   IcpConfig probe{.max_iterations = 12};  // only the pose and residual of a probe are used
   int probe_points = 1000;                // every k-th scan voxel, at most this many
-  double probe_residual_m2 = 0.015;       // probes above this are dropped
+  double probe_residual_m2 = 0.015;       // probes above this (or the gate) are dropped
 };
 
 struct LocalizerConfig {
@@ -87,6 +88,10 @@ struct LocalizerConfig {
   // the scan looked through. 1 = not tested.
   FreeSpaceConfig free_space;
   double max_free_space_violation = 0.08;
+  // An ICP pose whose inliers leave a direction almost unconstrained (IcpResult::
+  // weakest_constraint below this: a corridor, a pole beside one wall) is refused: ICP slides
+  // along it, and a look-alike stretch fits as well as the true one.
+  double min_weakest_constraint = 0.003;
   MatcherConfig matcher;
   DenseFallbackConfig dense_fallback;
   // The correlative search of dense_fallback also for scans with enough keypoints that failed
@@ -110,6 +115,18 @@ struct StageTimesMs {  // wall clock [ms]
   double prepare = 0, describe = 0, match = 0, vote = 0, verify = 0, icp = 0, total = 0;
 };
 
+// Why the places tried were refused: every start of ICP (a grouping's transform, a search pose)
+// or failure to find one is counted once, at the first gate it failed. A scan that is not
+// localized says here which gate held it back; a localized one, what it passed before.
+struct Refusals {
+  int no_start = 0;    // no consistent correspondence cluster, or no search pose
+  int probe = 0;       // a search pose whose probe ICP ended above the probe gate
+  int icp = 0;         // ICP not converged, too few inliers, or (normal verification) fitness
+  int residual = 0;    // ICP residual above the acceptance's gate
+  int degenerate = 0;  // a direction the inliers hardly constrain (min_weakest_constraint)
+  int free_space = 0;  // more of the place's points where the scan looked through than allowed
+};
+
 struct LocalizeResult {
   bool success = false;
   LocalizeStatus status = LocalizeStatus::kNoKeypoints;
@@ -119,6 +136,7 @@ struct LocalizeResult {
   double icp_residual_m2 = 0;  // mean squared point-to-plane distance of the ICP inliers
   double icp_fitness_m2 = 0;   // PCL-style fitness (the eps_ICP test)
   double icp_inlier_ratio = 0;
+  double icp_weakest_constraint = 0;  // IcpResult::weakest_constraint of that ICP
   double free_space_violation = 0;  // share of tested map points the scan looked through
   int grouping_inliers = 0;
   int keypoints = 0, described = 0, batches = 0;
@@ -126,6 +144,7 @@ struct LocalizeResult {
   bool decided = false;  // the voter stopped before the last keypoint (the first time)
   bool dense_fallback = false;  // the pose came from the dense fallback (DenseFallbackConfig)
   bool searched = false;        // ... from its correlative search (dense_fallback is true too)
+  Refusals refused;
   StageTimesMs time_ms;
 };
 

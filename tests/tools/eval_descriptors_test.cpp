@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "tests/support/run_ishot.hpp"
+#include "tests/support/shared_data.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace {
@@ -354,6 +355,38 @@ TEST_F(EvalDescriptorsInput, BadInputExitsWithCodeTwoAndSaysWhy) {
   EXPECT_EQ(r.exit_code, 2) << r.out;
   EXPECT_NE(r.out.find("scan_007.pcap"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(dir_ / "results")) << "nothing written before the inputs are checked";
+}
+
+// Table II on real scans (the BALM yard, Ouster counts): the map from posed clouds (frames up
+// to 110, one place each), the first half of the later frames as queries, the intensity scale
+// from the map's own intensities. Measured when the scale's percentile was chosen on these
+// queries: ISHOT AUC 0.0549 against SHOT's 0.0519 (+5.8 %); with the old fixed scale of 100,
+// ISHOT lost to SHOT (-8.8 %).
+TEST(EvalDescriptorsReal, BalmYardFromPosedClouds) {
+  ISHOT_SHARED_FILE(ids, "real-scans/balm-os0/frame_ids.txt");
+  const fs::path balm = ids.parent_path();
+  const fs::path out = ishot::test::temp_dir() / "balm";
+  const std::string clouds = (balm / "scans").string(), poses = (balm / "poses.txt").string();
+  const SplitResult r = run_split(
+      "eval-descriptors --clouds " + clouds + " --poses " + poses + " --frame-ids " + ids.string() +
+          " --only 26-110 --query-clouds " + clouds + " --query-poses " + poses +
+          " --query-frame-ids " + ids.string() +
+          " --query-only 111-143 --query-name dev --cloud-format pcd --descriptors ishot,shot "
+          "--json --out " + out.string(),
+      ishot::test::temp_dir());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Json j = JsonParser(r.out).parse();
+  const Json& ishot = j.members.at("descriptors").members.at("ishot").members.at("dev");
+  const Json& shot = j.members.at("descriptors").members.at("shot").members.at("dev");
+  EXPECT_NEAR(ishot.members.at("auc").number, 0.0549, 0.002);
+  EXPECT_NEAR(shot.members.at("auc").number, 0.0519, 0.002);
+  EXPECT_GT(ishot.members.at("rel_auc_vs_shot").number, 0.03);
+  const Json full = JsonParser(read_all(out / "results.json")).parse();
+  EXPECT_EQ(full.members.at("places").number, 43);
+  EXPECT_NEAR(full.members.at("settings").members.at("intensity_scale").number, 531, 10);
+  EXPECT_EQ(full.members.at("descriptors").members.at("shot").members.at("dev").members.at(
+                "scans").number,
+            17);
 }
 
 TEST_F(EvalDescriptorsInput, HelpStatesDefaultsAndUnits) {

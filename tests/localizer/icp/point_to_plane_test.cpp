@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "localizer/features/normals.hpp"
@@ -293,6 +294,75 @@ TEST(PointToPlaneIcp, SinglePlaneMovesOnlyTheConstrainedDirections) {
   const Eigen::Vector3d x0 = start.linear().col(0), x1 = r.T_target_source.linear().col(0);
   const double yaw0 = std::atan2(x0.y(), x0.x()), yaw1 = std::atan2(x1.y(), x1.x());
   EXPECT_LT(std::abs(yaw1 - yaw0), 0.05 * kDeg);
+}
+
+// The weakest constraint of the returned pose: high in the room, near 0 in a corridor (ground
+// and two parallel walls: nothing fixes the motion along it), and equal to a plain computation
+// of the smallest eigenvalue of sum J^T J / N over the inliers (unit weights at r = 0).
+TEST(PointToPlaneIcp, WeakestConstraintSeesACorridor) {
+  Pools pools;
+  RoomCase room;
+  PointToPlaneIcp icp;
+  const IcpResult in_room = icp.align(room.source, room.target.cloud, room.target.normals,
+                                      room.search, room.T_true, pools.one);
+  EXPECT_GT(in_room.weakest_constraint, 0.03);
+  EXPECT_LE(in_room.weakest_constraint, 1.0 / 3.0 + 1e-9);
+
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                        Z = Eigen::Vector3d::UnitZ();
+  const auto corridor = [&](double phase) {
+    Scene c;
+    c.add_rect({-15, -2, 0}, X, 30, Y, 4, 0.25, phase);  // ground
+    c.add_rect({-15, -2, 0}, X, 30, Z, 3, 0.25, phase);  // wall y = -2
+    c.add_rect({-15, 2, 0}, Z, 3, X, 30, 0.25, phase);   // wall y = +2
+    return c;
+  };
+  const Scene target = corridor(0.0);
+  const NeighborSearch search(target.cloud);
+  const Cloud source = corridor(0.5).cloud;
+  const IcpResult r = icp.align(source, target.cloud, target.normals, search,
+                                Eigen::Isometry3d::Identity(), pools.one);
+  EXPECT_LT(r.weakest_constraint, 1e-3);
+  EXPECT_LT(r.weakest_constraint, in_room.weakest_constraint / 30.0);
+
+  // Plain reference at the room's returned pose: every inlier (NN within the fine gate, valid
+  // normal), J = [((p - c) x n) / L, n], weights 1 for residuals far below the kernel scale.
+  const Eigen::Isometry3d T = in_room.T_target_source;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < room.source.size(); ++i) centroid += room.source.point(i).cast<double>();
+  centroid /= static_cast<double>(room.source.size());
+  double r2 = 0.0;
+  for (std::size_t i = 0; i < room.source.size(); ++i)
+    r2 += (room.source.point(i).cast<double>() - centroid).squaredNorm();
+  const double L = std::max(1.0, std::sqrt(r2 / static_cast<double>(room.source.size())));
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  double weights = 0.0;
+  const double kernel2 = 0.3 * 0.3;
+  const Eigen::Vector3d c = T * centroid;
+  for (std::size_t i = 0; i < room.source.size(); ++i) {
+    const Eigen::Vector3d p = T * room.source.point(i).cast<double>();
+    std::size_t best = 0;
+    double best_d2 = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < room.target.cloud.size(); ++j) {
+      const double d2 = (room.target.cloud.point(j).cast<double>() - p).squaredNorm();
+      if (d2 < best_d2) {
+        best_d2 = d2;
+        best = j;
+      }
+    }
+    if (best_d2 > 1.0) continue;  // the fine gate, 1 m
+    const Eigen::Vector3d n(room.target.normals.nx[best], room.target.normals.ny[best],
+                            room.target.normals.nz[best]);
+    const double res = n.dot(p - room.target.cloud.point(best).cast<double>());
+    const double w = kernel2 * kernel2 / ((kernel2 + res * res) * (kernel2 + res * res));
+    Eigen::Matrix<double, 6, 1> J;
+    J.head<3>() = (p - c).cross(n) / L;
+    J.tail<3>() = n;
+    H += w * J * J.transpose();
+    weights += w;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(H);
+  EXPECT_NEAR(in_room.weakest_constraint, eig.eigenvalues()(0) / weights, 1e-6);
 }
 
 // The same with a rough plane: +-2 cm of height noise on both clouds and normals estimated from
