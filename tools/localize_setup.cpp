@@ -60,6 +60,12 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
                  "less than this (share of full constraint, 0..1/3; 0 = no test)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd.add_option("--competitors", o.config.uniqueness.competitors,
+                 "Uniqueness: the voter's next best places also verified after a pose is "
+                 "accepted; one that accepts the scan more than 3 m / 15 deg away makes it "
+                 "ambiguous (refused); 0 = no test")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
   cmd.add_flag("--search-every-scan,!--no-search-every-scan", o.config.search_every_scan,
                "Give every scan that fails its verifications the correlative search (yaw x +-12 m "
                "around each verified place, both sides levelled by their ground); default on");

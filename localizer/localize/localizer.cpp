@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -66,6 +67,8 @@ const char* to_string(LocalizeStatus status) noexcept {
       return "no candidate";
     case LocalizeStatus::kNotVerified:
       return "not verified";
+    case LocalizeStatus::kAmbiguous:
+      return "ambiguous";
   }
   return "?";
 }
@@ -103,6 +106,9 @@ void load_icp_target(const PlaceDbView& db, std::size_t place, Cloud& target, No
 struct Acceptance {
   double max_residual_m2;
   bool fitness;
+  // > 0: a probe ICP (DenseFallbackConfig::probe, on probe_source) from the grouping's
+  // transform first, and no full ICP when its residual is above this (a cheap rejection).
+  double probe_first_m2 = 0.0;
 };
 
 Acceptance fallback_gate(const LocalizerConfig& config) {
@@ -142,6 +148,7 @@ struct Localizer::State {
   PointToPlaneIcp probe_icp;
   Cloud probe_source;  // every k-th scan voxel, at most DenseFallbackConfig::probe_points
   std::vector<SearchPose> search_poses;
+  std::vector<PlaceScore> rivals;  // has_rival's candidates
   Cloud level_scan;  // the scan levelled (level_for_search), empty when level already
   Normals level_normals;
   Eigen::Isometry3d T_level_base = Eigen::Isometry3d::Identity();
@@ -224,7 +231,7 @@ struct Localizer::State {
   // SHOT correspondences scan vs the candidate place, consistency grouping, ICP from the
   // grouping's transform (Sec. IV-F); fills r's pose and ICP fields. True when ICP accepts.
   bool verify(const PlaceScore& candidate, const LocalizerConfig& config,
-              platform::WorkerPool& pool, LocalizeResult& r) {
+              platform::WorkerPool& pool, LocalizeResult& r, double probe_first_m2 = 0.0) {
     tried.push_back(candidate);
     if (!scan_shot_ready) {  // SHOT of every scan keypoint, once per scan, only when needed
       const int64_t t = platform::monotonic_ns();
@@ -235,7 +242,7 @@ struct Localizer::State {
       r.time_ms.verify += ms_since(t);
     }
     return verify_against(candidate, scan_shot, scan_positions, /*from_place=*/false,
-                          {config.icp.accept_residual_m2, true}, config, pool, r);
+                          {config.icp.accept_residual_m2, true, probe_first_m2}, config, pool, r);
   }
 
   // The dense fallback's verification: each place keypoint's nearest dense scan point, and the
@@ -315,8 +322,17 @@ struct Localizer::State {
     const int64_t t = platform::monotonic_ns();
     load_target(candidate.place);
     const NeighborSearch target_search(target);
-    r.time_ms.icp += ms_since(t);
     r.grouping_inliers = static_cast<int>(group.inliers.size());
+    if (gate.probe_first_m2 > 0.0) {
+      const IcpResult probe = probe_icp.align(probe_source, target, target_normals, target_search,
+                                              group.T_target_source, pool);
+      if (probe.correspondences == 0 || probe.residual_m2 > gate.probe_first_m2) {
+        ++r.refused.probe;
+        r.time_ms.icp += ms_since(t);
+        return false;
+      }
+    }
+    r.time_ms.icp += ms_since(t);
     return align(candidate, group.T_target_source, target_search, gate, pool, r);
   }
 
@@ -422,6 +438,46 @@ struct Localizer::State {
         continue;
       }
       if (align(candidate, probe.T_target_source, target_search, gate, pool, r)) return true;
+    }
+    return false;
+  }
+
+  // UniquenessConfig: whether one of the voter's next best untried places accepts the scan at
+  // a pose distinct from r's accepted one. Verifies into a copy of r; r keeps the counts and
+  // times of the extra verifications.
+  bool has_rival(const PlaceScore& accepted, const LocalizerConfig& config,
+                 platform::WorkerPool& pool, LocalizeResult& r) {
+    const UniquenessConfig& u = config.uniqueness;
+    if (u.competitors <= 0) return false;
+    // Rivals mostly fail; a probe ICP tells them apart before the full one (a rival that fits
+    // probes like an accepted pose: at most the probe gate, or the acceptance's residual).
+    subsample_probe_source(static_cast<std::size_t>(config.dense_fallback.probe_points));
+    const double probe_gate_m2 =
+        std::max(config.dense_fallback.probe_residual_m2, config.icp.accept_residual_m2);
+    // Near places are skipped, so look further down the ranking than `competitors`.
+    voter.candidates(4 * static_cast<std::size_t>(u.competitors) + 1, rivals);
+    const double max_angle_rad = u.distinct_deg * std::numbers::pi / 180.0;
+    const Eigen::Vector3d at = r.T_map_base.translation();
+    int checked = 0;
+    for (const PlaceScore& rival : rivals) {
+      if (checked == u.competitors) break;
+      if (rival.place == accepted.place ||
+          (db.T_world_base(rival.place).translation() - at).norm() <= u.near_m) {
+        continue;
+      }
+      ++checked;
+      LocalizeResult trial = r;
+      trial.success = false;
+      const bool fits = verify(rival, config, pool, trial, probe_gate_m2);
+      r.candidates_tried = trial.candidates_tried;
+      r.time_ms = trial.time_ms;
+      r.refused = trial.refused;
+      if (!fits) continue;
+      const Eigen::Isometry3d delta = r.T_map_base.inverse() * trial.T_map_base;
+      if (delta.translation().norm() > u.distinct_m ||
+          Eigen::AngleAxisd(delta.linear()).angle() > max_angle_rad) {
+        return true;
+      }
     }
     return false;
   }
@@ -574,6 +630,11 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
         break;
       }
       if (s.verify(candidate, config_, pool, r)) {
+        if (s.has_rival(candidate, config_, pool, r)) {
+          r.success = false;  // no pose rather than one of two
+          r.status = LocalizeStatus::kAmbiguous;
+          r.T_map_base = Eigen::Isometry3d::Identity();
+        }
         r.time_ms.total = ms_since(t_start);
         return r;
       }

@@ -65,6 +65,20 @@ struct DenseFallbackConfig {
   double probe_residual_m2 = 0.015;       // probes above this (or the gate) are dropped
 };
 
+// The uniqueness of a pose the verification accepted: the voter's next `competitors` best
+// places that were not tried yet are verified too, with the same gates. One that accepts the
+// scan at a pose more than distinct_m or distinct_deg from the first means the scan fits two
+// places (a site that repeats a building's design, a row of identical containers): the scan is
+// refused as ambiguous, since either pose may be the wrong one. Places whose centre lies within
+// near_m of the accepted pose are no rivals: they see the same spot and would confirm it, at the
+// cost of a full ICP each.
+struct UniquenessConfig {
+  int competitors = 3;         // 0 = no test
+  double near_m = 10.0;        // rivals' centres lie farther than this from the accepted pose
+  double distinct_m = 3.0;     // a rival's pose this far from the accepted one: ambiguous ...
+  double distinct_deg = 15.0;  // ... or turned this much
+};
+
 struct LocalizerConfig {
   int batch_size = 16;    // keypoints described and matched per voting step (Sec. V-C)
   uint64_t seed = 1;      // keypoint order; the same seed gives the same pose bit for bit
@@ -92,6 +106,7 @@ struct LocalizerConfig {
   // weakest_constraint below this: a corridor, a pole beside one wall) is refused: ICP slides
   // along it, and a look-alike stretch fits as well as the true one.
   double min_weakest_constraint = 0.003;
+  UniquenessConfig uniqueness;
   MatcherConfig matcher;
   DenseFallbackConfig dense_fallback;
   // The correlative search of dense_fallback also for scans with enough keypoints that failed
@@ -108,6 +123,7 @@ enum class LocalizeStatus : uint8_t {
   kNoKeypoints,  // the scan gave no usable keypoint / descriptor
   kNoCandidate,  // no place received a vote
   kNotVerified,  // every candidate failed grouping or ICP acceptance
+  kAmbiguous,    // two places accepted the scan at poses far apart (UniquenessConfig)
 };
 [[nodiscard]] const char* to_string(LocalizeStatus status) noexcept;
 

@@ -293,7 +293,9 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
   ASSERT_EQ(voter.rejected_, std::vector<uint32_t>{2u});
   EXPECT_TRUE(r.success) << to_string(r.status);
   EXPECT_EQ(r.place_id, 94u);
-  EXPECT_EQ(r.candidates_tried, 2);
+  // 198 (wrong), 94 (accepted), then 0 as the one rival the uniqueness test finds farther
+  // than 10 m: it does not fit.
+  EXPECT_EQ(r.candidates_tried, 3);
   EXPECT_GT(r.batches, 1);  // voted on after the rejection
   EXPECT_EQ(r.described, r.keypoints);  // the counting voter never decides: every keypoint
   EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
@@ -321,6 +323,74 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
 // same places again with SHOT at one scan voxel per metre and finds the pose; without it the scan
 // stays unverified. KITTI's true poses fit at ~0.006 m^2 (HDL-64 noise; the simulated VLP-16's at
 // ~0.001), so the residual gate here is 0.01 (docs/localization.md).
+// A voter sure of its ranking after one batch: the given places, best first (their matches'
+// NNDR cannot tell identical places apart, so vote counting would not rank them at all).
+class FixedVoter final : public PlaceVoter {
+ public:
+  explicit FixedVoter(std::vector<PlaceScore> ranking) : initial_(std::move(ranking)) {}
+  void reset() override {
+    ranking_ = initial_;
+    voted_ = false;
+  }
+  void add_votes(std::span<const PlaceVote>) override { voted_ = true; }
+  bool decided() const override { return voted_; }
+  void reject(uint32_t place) override {
+    std::erase_if(ranking_, [place](const PlaceScore& s) { return s.place == place; });
+  }
+  void candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const override {
+    out.assign(ranking_.begin(),
+               ranking_.begin() + static_cast<std::ptrdiff_t>(std::min(max_candidates, ranking_.size())));
+  }
+
+ private:
+  std::vector<PlaceScore> initial_, ranking_;
+  bool voted_ = false;
+};
+
+// A look-alike place: frame 94's cloud once where it was scanned and once 200 m away (a site
+// that repeats a design). Query 95 fits both, so it is refused as ambiguous; without the
+// uniqueness test it is localized at the copy the voter ranks first.
+TEST_F(KittiLocalize, AScanThatFitsTwoPlacesIsAmbiguous) {
+  MapBuildConfig config;
+  config.features = ishot::test::kitti_feature_config();
+  config.intensity = IntensityChannel::kRaw;
+  MapBuilder builder(config);
+  const Cloud velo = query(94);
+  Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+  shift.translation() = Eigen::Vector3d(200.0, 0.0, 0.0);
+  for (const auto& [id, T_world] :
+       {std::pair{94u, poses_->at(94)}, std::pair{1000u, shift * poses_->at(94)}}) {
+    Place place;
+    place.id = id;
+    place.T_world_base = T_world;
+    const Eigen::Isometry3f T = T_world.cast<float>();
+    for (std::size_t i = 0; i < velo.size(); ++i) {
+      const Eigen::Vector3f p = T * velo.point(i);
+      place.cloud.push_back(p.x(), p.y(), p.z(), velo.intensity[i]);
+    }
+    builder.add_place(place, T.translation(), *pool_);
+  }
+  const PlaceDb twins = builder.take();
+  const PlaceDbView view = twins.view();  // the localizer keeps a reference to it
+  const DbFeatures f = feature_config_from_db(view);
+  FixedVoter voter({{0, 0.6}, {1, 0.4}});  // place indices: 94, then its copy
+  Localizer localizer(view, f.features, f.intensity, LocalizerConfig{}, voter, pool_->size());
+  const LocalizeResult r = localizer.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.status, LocalizeStatus::kAmbiguous) << to_string(r.status);
+  EXPECT_TRUE(r.T_map_base.isApprox(Eigen::Isometry3d::Identity()));  // no pose given out
+  EXPECT_EQ(r.candidates_tried, 2);
+
+  LocalizerConfig trusting;
+  trusting.uniqueness.competitors = 0;
+  Localizer first(view, f.features, f.intensity, trusting, voter, pool_->size());
+  const LocalizeResult t = first.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  ASSERT_TRUE(t.success) << to_string(t.status);
+  EXPECT_EQ(t.place_id, 94u);
+  EXPECT_LT((t.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
+  EXPECT_EQ(t.candidates_tried, 1);
+}
+
 TEST_F(KittiLocalize, DenseFallbackLocalizesAScanWithTooFewKeypointsForACluster) {
   LocalizerConfig config;
   config.dense_fallback.accept_residual_m2 = 0.01;
