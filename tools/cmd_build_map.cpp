@@ -14,6 +14,7 @@
 #include "calib/trajectory.hpp"
 #include "config/intensity_lut_yaml.hpp"
 #include "config/mount_yaml.hpp"
+#include "localizer/localize/fit_level.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/place_db/place_db.hpp"
 #include "localizer/places/path_places.hpp"
@@ -46,6 +47,21 @@ void progress(std::size_t done, std::size_t total) {
   std::fprintf(stderr, "\rbuild-map: place %zu/%zu [%.*s%*s]", done, total, filled,
                "==============================", kWidth - filled, "");
   if (done == total) std::fprintf(stderr, "\n");
+}
+
+// How well the map's places fit each other (localizer/localize/fit_level.hpp), stored for the
+// localizer's gates that are relative to it; a map without such pairs of places stores none.
+void store_fit_level(localizer::MapBuilder& builder, platform::WorkerPool& pool) {
+  const std::optional<double> level =
+      localizer::map_fit_residual_m2(builder.db().view(), localizer::FitLevelConfig{}, pool);
+  if (!level) {
+    std::fprintf(stderr, "build-map: no pair of places to measure the map's fit level\n");
+    return;
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", *level);
+  builder.add_metadata(localizer::kFitResidualKey, text);
+  std::fprintf(stderr, "build-map: fit level of the places (median ICP residual) %s m^2\n", text);
 }
 
 // Each cloud is cut at this range around its own sensor (paper Sec. IV-B).
@@ -95,6 +111,7 @@ void run(const Options& o) {
       builder.add_place(place, (place.T_world_base * sensor_in_base).cast<float>(), pool);
       progress(i + 1, drive.places.size());
     }
+    store_fit_level(builder, pool);
     write_place_db(builder.db(), o.out);
     const auto& s = builder.stats();
     std::printf(
@@ -133,6 +150,7 @@ void run(const Options& o) {
     builder.add_place(place, centre.T_world_sensor.translation().cast<float>(), pool);
     progress(i + 1, plan.size());
   }
+  store_fit_level(builder, pool);
   write_place_db(builder.db(), o.out);
   const auto& s = builder.stats();
   std::printf(
@@ -155,8 +173,9 @@ void add_build_map_command(CLI::App& app) {
       "--place-window-m the clouds along the path merged, a centre every --place-spacing-m); "
       "per place normals, ISS-BR "
       "keypoints, ISHOT (ISHOT-C with --intensity) for voting and SHOT for verification, radius "
-      "7 m, and the voxels with normals for ICP, in one checksummed file. Exit code 2 on bad "
-      "input");
+      "7 m, and the voxels with normals for ICP, in one checksummed file, with the map's fit "
+      "level (median ICP residual of place pairs 4-15 m and 12 s apart, m^2: the localizer's "
+      "search gate is relative to it). Exit code 2 on bad input");
   cmd->add_option("--recording", o->recording,
                   "Map folder: drive.pcap, mount.yaml, trajectory.tum (T_world_base)");
   cmd->add_option("--mount", o->mount, "Mount YAML instead of the folder's mount.yaml");

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
 #include "localizer/features/neighbors.hpp"
+#include "localizer/localize/fit_level.hpp"
 #include "localizer/features/shot.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/voting/voter.hpp"
@@ -160,6 +162,7 @@ struct Localizer::State {
   bool free_space_ready = false;
   double max_free_space_violation;
   double min_weakest_constraint;
+  double search_accept_residual_m2;  // LocalizerConfig's, or relative to the map's fit level
   Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
 
   State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
@@ -176,7 +179,19 @@ struct Localizer::State {
         probe_icp(c.dense_fallback.probe),
         free_space(c.free_space),
         max_free_space_violation(c.max_free_space_violation),
-        min_weakest_constraint(c.min_weakest_constraint) {}
+        min_weakest_constraint(c.min_weakest_constraint),
+        search_accept_residual_m2(search_gate(d, c)) {}
+
+  // LocalizerConfig::search_accept_fit_ratio times the map's stored fit level, else the fixed
+  // search_accept_residual_m2 (a database without one, or a ratio of 0).
+  static double search_gate(const PlaceDbView& d, const LocalizerConfig& c) {
+    if (c.search_accept_fit_ratio > 0.0) {
+      if (const std::optional<double> level = stored_fit_residual_m2(d)) {
+        return c.search_accept_fit_ratio * *level;
+      }
+    }
+    return c.search_accept_residual_m2;
+  }
 
   // ISHOT(-C) of prepared.keypoints[order[begin..end)] into batch_block.
   void describe_batch(std::size_t begin, std::size_t end, platform::WorkerPool& pool) {
@@ -667,7 +682,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
     s.level_for_search();
   }
   const Acceptance search_gate =
-      keypoint_poor ? fallback_gate(config_) : Acceptance{config_.search_accept_residual_m2, false};
+      keypoint_poor ? fallback_gate(config_) : Acceptance{s.search_accept_residual_m2, false};
   for (std::size_t i = 0; i < searches && !r.success; ++i) {
     if (s.search_place(s.tried[i], config_, search_gate, pool, r)) {
       r.searched = true;

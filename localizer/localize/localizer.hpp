@@ -116,6 +116,11 @@ struct LocalizerConfig {
   // free-space test; no fitness test (it counts what the map never saw).
   bool search_every_scan = true;
   double search_accept_residual_m2 = 0.03;
+  // With a map that stores its own fit level (localize/fit_level.hpp: how well its places fit
+  // each other), that gate is this times the level instead: the same gate on any sensor. 1.2 =
+  // 0.03 over the BALM yard's level of 0.0256 m^2 (the gate was chosen there); the simulator's
+  // level is ~0.0045. 0 = always the fixed gate.
+  double search_accept_fit_ratio = 1.2;
 };
 
 enum class LocalizeStatus : uint8_t {

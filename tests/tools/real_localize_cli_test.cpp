@@ -68,6 +68,9 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
                                       (dir / "map.ishotdb").string());
   ASSERT_EQ(map.exit_code, 0) << map.out;
   EXPECT_NE(map.out.find("43 places from 43 clouds"), std::string::npos) << map.out;
+  // ISHOT's intensity scale from the map's own Ouster counts (their 99.9th percentile), stored.
+  const CommandResult info = run_ishot("db-info " + (dir / "map.ishotdb").string());
+  EXPECT_NE(info.out.find("features.ishot.intensity_scale = 531"), std::string::npos) << info.out;
 
   const CommandResult eval = run_ishot(
       "eval-localization --db " + (dir / "map.ishotdb").string() + " --query-clouds " +
@@ -91,9 +94,9 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
     }
   }
   EXPECT_EQ(wrong, 0);
-  EXPECT_GE(ok, 26) << "of 33 (measured 26 when the settings were chosen)";
+  EXPECT_GE(ok, 32) << "of 33 (measured 33: the settings were chosen on frames 111-143)";
   EXPECT_GE(low_coverage, 8);
-  EXPECT_GE(off_route_ok, 4);  // before the search of every failing scan: 0
+  EXPECT_GE(off_route_ok, low_coverage - 1);  // before the search of every failing scan: 0
   std::sort(errors.begin(), errors.end());
   ASSERT_FALSE(errors.empty());
   EXPECT_LE(errors[errors.size() / 2], 0.15);  // the poses themselves are good to ~0.1-0.2 m
@@ -102,6 +105,26 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
   const std::string j((std::istreambuf_iterator<char>(json)), std::istreambuf_iterator<char>());
   EXPECT_NE(j.find("\"wrong_poses\": 0"), std::string::npos) << j;
   EXPECT_NE(j.find("\"<50%\": {\"scans\": "), std::string::npos) << j;
+
+  // An off-route query (frame 145, 35 % coverage) without the search: not localized, and
+  // `localize` says which gate refused each place it tried, one count per verification.
+  const std::string query = " --cloud " + (balm / "scans" / "000145.pcd").string() +
+                            " --cloud-format pcd --no-search-every-scan --db " +
+                            (dir / "map.ishotdb").string();
+  const CommandResult text = run_ishot("localize" + query);
+  EXPECT_EQ(text.exit_code, 1) << text.out;
+  EXPECT_NE(text.out.find("refused by: no start "), std::string::npos) << text.out;
+  const CommandResult js = run_ishot("localize --json" + query);
+  EXPECT_EQ(js.exit_code, 1) << js.out;
+  const auto count = [&](const std::string& key) {
+    const std::size_t at = js.out.find("\"" + key + "\": ");
+    EXPECT_NE(at, std::string::npos) << key << "\n" << js.out;
+    return at == std::string::npos ? -1 : std::stoi(js.out.substr(at + key.size() + 4));
+  };
+  const int refusals = count("no_start") + count("probe") + count("icp") + count("residual") +
+                       count("degenerate") + count("free_space");
+  EXPECT_GT(count("candidates_tried"), 0);
+  EXPECT_EQ(refusals, count("candidates_tried")) << js.out;
 }
 
 TEST(RealLocalizeCli, QueryOptionsRefuseBadInput) {
