@@ -129,6 +129,20 @@ void validate(const VehicleConfig& c) {
     throw E("localize.dense_residual_m2 must be a finite number > 0 [m^2], got " +
             str(l.dense_residual_m2));
   }
+  if (!(l.max_free_space_violation >= 0.0 && l.max_free_space_violation <= 1.0)) {
+    throw E("localize.max_free_space_violation must be in [0, 1] (a share; 1 = no test), got " +
+            str(l.max_free_space_violation));
+  }
+  if (!(l.min_weakest_constraint >= 0.0 && l.min_weakest_constraint <= 1.0)) {
+    throw E("localize.min_weakest_constraint must be in [0, 1] (a share; 0 = no test), got " +
+            str(l.min_weakest_constraint));
+  }
+  check_range("localize.competitors", l.competitors, 0, 100);
+  check_finite_at_least("localize.search_fit_ratio", l.search_fit_ratio, 0.0);
+  if (!(std::isfinite(l.search_residual_m2) && l.search_residual_m2 > 0.0)) {
+    throw E("localize.search_residual_m2 must be a finite number > 0 [m^2], got " +
+            str(l.search_residual_m2));
+  }
 
   check_at_least("warmup_scans", c.warmup_scans, 0);
   check_finite_at_least("test_localize_delay_s", c.test_localize_delay_s, 0.0);

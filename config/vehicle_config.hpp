@@ -73,6 +73,13 @@ struct LocalizeKnobs {
   // true poses fit at ~0.001 on the simulated VLP-16, ~0.006 on KITTI's HDL-64
   // (localizer/localize/localizer.hpp DenseFallbackConfig).
   double dense_residual_m2 = 0.005;
+  // Acceptance of a pose (localizer/localize/localizer.hpp LocalizerConfig, docs/localization.md).
+  double max_free_space_violation = 0.08;  // share of the place's points seen through (1 = off)
+  double min_weakest_constraint = 0.003;   // ICP's weakest direction, share of full (0 = off)
+  int competitors = 3;            // rival places verified after an accepted pose (0 = off)
+  bool search_every_scan = true;  // the correlative search for every scan that fails
+  double search_fit_ratio = 1.2;  // search gate = this x the map's fit level (0 = fixed gate)
+  double search_residual_m2 = 0.03;  // the fixed search gate [m^2]
 };
 
 struct VehicleConfig {

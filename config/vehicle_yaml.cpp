@@ -189,14 +189,22 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
     read(*s, "health_period_s", c.outputs.health_period_s);
   }
   if (const auto s =
-          section(root, "localize", {"seed", "xi", "max_candidates", "rotations", "max_range_m",
-                                     "dense_residual_m2"})) {
+          section(root, "localize",
+                  {"seed", "xi", "max_candidates", "rotations", "max_range_m", "dense_residual_m2",
+                   "max_free_space_violation", "min_weakest_constraint", "competitors",
+                   "search_every_scan", "search_fit_ratio", "search_residual_m2"})) {
     read(*s, "seed", c.localize.seed);
     read(*s, "xi", c.localize.xi);
     read(*s, "max_candidates", c.localize.max_candidates);
     read(*s, "rotations", c.localize.rotations);
     read(*s, "max_range_m", c.localize.max_range_m);
     read(*s, "dense_residual_m2", c.localize.dense_residual_m2);
+    read(*s, "max_free_space_violation", c.localize.max_free_space_violation);
+    read(*s, "min_weakest_constraint", c.localize.min_weakest_constraint);
+    read(*s, "competitors", c.localize.competitors);
+    read(*s, "search_every_scan", c.localize.search_every_scan);
+    read(*s, "search_fit_ratio", c.localize.search_fit_ratio);
+    read(*s, "search_residual_m2", c.localize.search_residual_m2);
   }
   read(root, "warmup_scans", c.warmup_scans);
   // test_localize_delay_s has no key on purpose: it is for tests, never for a vehicle.

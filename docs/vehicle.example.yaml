@@ -67,6 +67,16 @@ localize:
   dense_residual_m2: 0.005  # m^2: ICP residual gate of the second try of a scan with < 60
                            # keypoints (> 0; sensor-dependent: true poses fit at ~0.001 on the
                            # simulated VLP-16, ~0.006 on KITTI's HDL-64)
+  max_free_space_violation: 0.08  # share [0, 1] of the place's points in view that may lie where
+                                  # the scan saw through (1 = no test)
+  min_weakest_constraint: 0.003   # share [0, 1] of full constraint ICP's weakest direction needs
+                                  # (0 = no test; a corridor's length is ~0)
+  competitors: 3         # rival places over 10 m away verified after an accepted pose; one that
+                         # fits too makes the scan ambiguous (0..100; 0 = no test)
+  search_every_scan: true  # the correlative search for every scan that fails its verifications
+  search_fit_ratio: 1.2  # the search's ICP residual gate = this x the map's fit level (>= 0;
+                         # 0 = search_residual_m2)
+  search_residual_m2: 0.03  # m^2: the search's gate for a map without a fit level (> 0)
 
 warmup_scans: 1          # scans that warm the pipeline up (first-time allocations) before
                          # allocations are counted (>= 0)

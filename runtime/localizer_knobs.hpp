@@ -15,6 +15,12 @@ namespace ishot::runtime {
   l.max_range_m = static_cast<float>(c.localize.max_range_m);
   l.max_keypoints = c.capacities.max_keypoints;
   l.dense_fallback.accept_residual_m2 = c.localize.dense_residual_m2;
+  l.max_free_space_violation = c.localize.max_free_space_violation;
+  l.min_weakest_constraint = c.localize.min_weakest_constraint;
+  l.uniqueness.competitors = c.localize.competitors;
+  l.search_every_scan = c.localize.search_every_scan;
+  l.search_accept_fit_ratio = c.localize.search_fit_ratio;
+  l.search_accept_residual_m2 = c.localize.search_residual_m2;
   return l;
 }
 

@@ -83,6 +83,12 @@ void expect_same(const VehicleConfig& a, const VehicleConfig& b) {
   EXPECT_EQ(a.localize.rotations, b.localize.rotations);
   EXPECT_EQ(a.localize.max_range_m, b.localize.max_range_m);
   EXPECT_EQ(a.localize.dense_residual_m2, b.localize.dense_residual_m2);
+  EXPECT_EQ(a.localize.max_free_space_violation, b.localize.max_free_space_violation);
+  EXPECT_EQ(a.localize.min_weakest_constraint, b.localize.min_weakest_constraint);
+  EXPECT_EQ(a.localize.competitors, b.localize.competitors);
+  EXPECT_EQ(a.localize.search_every_scan, b.localize.search_every_scan);
+  EXPECT_EQ(a.localize.search_fit_ratio, b.localize.search_fit_ratio);
+  EXPECT_EQ(a.localize.search_residual_m2, b.localize.search_residual_m2);
   EXPECT_EQ(a.warmup_scans, b.warmup_scans);
   EXPECT_EQ(a.test_localize_delay_s, b.test_localize_delay_s);
 }
@@ -135,6 +141,12 @@ localize:
   rotations: 3
   max_range_m: 55.5
   dense_residual_m2: 0.01
+  max_free_space_violation: 0.2
+  min_weakest_constraint: 0.001
+  competitors: 5
+  search_every_scan: false
+  search_fit_ratio: 2.5
+  search_residual_m2: 0.04
 warmup_scans: 4
 )",
                                              "full.yaml");
@@ -174,6 +186,12 @@ warmup_scans: 4
   EXPECT_EQ(c.localize.rotations, 3);
   EXPECT_EQ(c.localize.max_range_m, 55.5);
   EXPECT_EQ(c.localize.dense_residual_m2, 0.01);
+  EXPECT_EQ(c.localize.max_free_space_violation, 0.2);
+  EXPECT_EQ(c.localize.min_weakest_constraint, 0.001);
+  EXPECT_EQ(c.localize.competitors, 5);
+  EXPECT_FALSE(c.localize.search_every_scan);
+  EXPECT_EQ(c.localize.search_fit_ratio, 2.5);
+  EXPECT_EQ(c.localize.search_residual_m2, 0.04);
   EXPECT_EQ(c.warmup_scans, 4);
   EXPECT_EQ(c.test_localize_delay_s, 0.0);  // never read from a file
 }
@@ -432,6 +450,16 @@ TEST(VehicleConfigValidate, EachBadValueIsNamed) {
        "localize.max_candidates must be >= 1, got 0"},
       {"dense residual", [](VehicleConfig& c) { c.localize.dense_residual_m2 = 0.0; },
        "localize.dense_residual_m2 must be a finite number > 0 [m^2], got 0"},
+      {"free space", [](VehicleConfig& c) { c.localize.max_free_space_violation = 1.5; },
+       "localize.max_free_space_violation must be in [0, 1] (a share; 1 = no test), got 1.5"},
+      {"constraint", [](VehicleConfig& c) { c.localize.min_weakest_constraint = -0.1; },
+       "localize.min_weakest_constraint must be in [0, 1]"},
+      {"competitors", [](VehicleConfig& c) { c.localize.competitors = -1; },
+       "localize.competitors must be 0..100, got -1"},
+      {"fit ratio", [](VehicleConfig& c) { c.localize.search_fit_ratio = nan; },
+       "localize.search_fit_ratio"},
+      {"search residual", [](VehicleConfig& c) { c.localize.search_residual_m2 = 0.0; },
+       "localize.search_residual_m2 must be a finite number > 0 [m^2], got 0"},
       {"rotations 0", [](VehicleConfig& c) { c.localize.rotations = 0; },
        "localize.rotations must be 1..100, got 0"},
       {"rotations 101", [](VehicleConfig& c) { c.localize.rotations = 101; },
@@ -525,6 +553,12 @@ TEST(VehicleYaml, TheDocumentedExampleParsesToTheDefaults) {
                           "rotations:",
                           "max_range_m:",
                           "dense_residual_m2:",
+                          "max_free_space_violation:",
+                          "min_weakest_constraint:",
+                          "competitors:",
+                          "search_every_scan:",
+                          "search_fit_ratio:",
+                          "search_residual_m2:",
                           "warmup_scans:"}) {
     EXPECT_THAT(text, HasSubstr(key)) << key;
   }
