@@ -211,7 +211,6 @@ struct MapPlaces {
   std::vector<localizer::Place> places;
   std::vector<Eigen::Vector3f> viewpoints;
   unsigned long long points = 0;  // assembled or read, before the voxel grid
-  bool from_clouds = false;
 };
 
 // A recorded mapping drive cut into places along its trajectory (paper Sec. III-B).
@@ -240,7 +239,6 @@ MapPlaces read_cloud_map(const Options& o) {
   std::vector<Eigen::Vector3d> positions;
   for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
   MapPlaces map;
-  map.from_clouds = true;
   for (const localizer::PathPlace& plan : localizer::plan_path_places(positions, o.path)) {
     // Each cloud cut at the 40 m of a recording's places around its own sensor.
     localizer::Place place = read_path_place(clouds, plan, format, kCloudRangeM);

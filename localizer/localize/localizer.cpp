@@ -10,8 +10,8 @@
 #include <utility>
 
 #include "localizer/features/neighbors.hpp"
-#include "localizer/localize/fit_level.hpp"
 #include "localizer/features/shot.hpp"
+#include "localizer/localize/fit_level.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/voting/voter.hpp"
 #include "platform/clock.hpp"
