@@ -138,6 +138,7 @@ void validate(const VehicleConfig& c) {
             str(l.min_weakest_constraint));
   }
   check_range("localize.competitors", l.competitors, 0, 100);
+  check_finite_at_least("localize.time_budget_ms", l.time_budget_ms, 0.0);
   check_finite_at_least("localize.search_fit_ratio", l.search_fit_ratio, 0.0);
   if (!(std::isfinite(l.search_residual_m2) && l.search_residual_m2 > 0.0)) {
     throw E("localize.search_residual_m2 must be a finite number > 0 [m^2], got " +

@@ -192,7 +192,8 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
           section(root, "localize",
                   {"seed", "xi", "max_candidates", "rotations", "max_range_m", "dense_residual_m2",
                    "max_free_space_violation", "min_weakest_constraint", "competitors",
-                   "search_every_scan", "search_fit_ratio", "search_residual_m2"})) {
+                   "search_every_scan", "search_fit_ratio", "search_residual_m2",
+                   "time_budget_ms"})) {
     read(*s, "seed", c.localize.seed);
     read(*s, "xi", c.localize.xi);
     read(*s, "max_candidates", c.localize.max_candidates);
@@ -205,6 +206,7 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
     read(*s, "search_every_scan", c.localize.search_every_scan);
     read(*s, "search_fit_ratio", c.localize.search_fit_ratio);
     read(*s, "search_residual_m2", c.localize.search_residual_m2);
+    read(*s, "time_budget_ms", c.localize.time_budget_ms);
   }
   read(root, "warmup_scans", c.warmup_scans);
   // test_localize_delay_s has no key on purpose: it is for tests, never for a vehicle.

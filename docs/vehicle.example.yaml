@@ -77,6 +77,8 @@ localize:
   search_fit_ratio: 1.2  # the search's ICP residual gate = this x the map's fit level (>= 0;
                          # 0 = search_residual_m2)
   search_residual_m2: 0.03  # m^2: the search's gate for a map without a fit level (> 0)
+  time_budget_ms: 0      # ms: one scan's localization at most; on expiry the pose accepted so
+                         # far, else "budget exhausted" (>= 0; 0 = unbounded)
 
 warmup_scans: 1          # scans that warm the pipeline up (first-time allocations) before
                          # allocations are counted (>= 0)

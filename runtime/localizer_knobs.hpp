@@ -21,6 +21,7 @@ namespace ishot::runtime {
   l.search_every_scan = c.localize.search_every_scan;
   l.search_accept_fit_ratio = c.localize.search_fit_ratio;
   l.search_accept_residual_m2 = c.localize.search_residual_m2;
+  l.time_budget_ms = c.localize.time_budget_ms;
   return l;
 }
 

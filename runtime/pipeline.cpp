@@ -307,6 +307,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
     localize_latency.record_ns(t1 - t0);
     scan_to_pose.record_ns(t1 - slot.completed_mono_ns);
     (r.result.success ? localized : not_localized).add();
+    if (r.result.budget_exhausted) budget_exhausted.add();
     r.scan = slot.index;
     r.scan_start_ns = slot.report.start_ns;
     r.scan_end_ns = slot.report.end_ns;
@@ -362,7 +363,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
       lost_packets, clock_jumps, rx_dropped, encoder_gaps, encoder_missing;
   Counter scans_complete, scans_broken, scans_incomplete, scans_overflow, scans_superseded,
       scans_dropped_stop;
-  Counter localized, not_localized, results_dropped, localized_after_warmup;
+  Counter localized, not_localized, budget_exhausted, results_dropped, localized_after_warmup;
   LatencyHistogram receive_latency, assemble_latency, localize_latency, scan_to_pose;
   StageAllocations alloc_receive, alloc_assemble, alloc_localize;  // written at stage end
   std::mutex failure_mutex;
@@ -430,6 +431,7 @@ PipelineStats Pipeline::stats() const noexcept {
   s.scans_dropped_stop = m.scans_dropped_stop.get();
   s.localized = m.localized.get();
   s.not_localized = m.not_localized.get();
+  s.budget_exhausted = m.budget_exhausted.get();
   s.results_dropped = m.results_dropped.get();
   s.receive = percentiles(m.receive_latency);
   s.assemble = percentiles(m.assemble_latency);

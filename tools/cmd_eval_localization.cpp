@@ -146,6 +146,15 @@ double median(std::vector<double> v) {
   return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
+// Nearest-rank percentile (p in (0, 1]): the smallest value with at least p of them at or below
+// it; p = 1 is the maximum. NAN for none.
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
+  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
+}
+
 // ", \"coverage\": {BIN: {scans, success_rate, wrong_poses}, ...}" over the scans whose coverage
 // is known (empty when none is).
 std::string coverage_json(const std::vector<const ScanResult*>& rs) {
@@ -166,14 +175,16 @@ std::string coverage_json(const std::vector<const ScanResult*>& rs) {
   return ", \"coverage\": {" + j + "}";
 }
 
-// {success_rate, mean_s, median_s, median_translation_error_m, median_rotation_error_deg}; the
-// errors are medians over the successful scans (null when none).
+// {success_rate, mean_s, median_s, p90_s, p99_s, max_s, budget_exhausted,
+// median_translation_error_m, median_rotation_error_deg, ...}; the errors are medians over the
+// successful scans (null when none).
 std::string summary_json(const std::vector<const ScanResult*>& rs) {
   std::vector<double> time_s, t_err, r_err;
-  std::size_t ok = 0, wrong = 0;
+  std::size_t ok = 0, wrong = 0, exhausted = 0;
   for (const ScanResult* s : rs) {
     time_s.push_back(s->r.time_ms.total * 1e-3);
     if (s->wrong) ++wrong;
+    if (s->r.budget_exhausted) ++exhausted;
     if (s->success) {
       ++ok;
       t_err.push_back(s->translation_error_m);
@@ -186,6 +197,10 @@ std::string summary_json(const std::vector<const ScanResult*>& rs) {
   return "{\"success_rate\": " +
          number(rs.empty() ? NAN : static_cast<double>(ok) / static_cast<double>(rs.size())) +
          ", \"mean_s\": " + number(mean) + ", \"median_s\": " + number(median(time_s)) +
+         ", \"p90_s\": " + number(percentile(time_s, 0.9)) +
+         ", \"p99_s\": " + number(percentile(time_s, 0.99)) +
+         ", \"max_s\": " + number(percentile(time_s, 1.0)) +
+         ", \"budget_exhausted\": " + std::to_string(exhausted) +
          ", \"median_translation_error_m\": " + number(median(t_err)) +
          ", \"median_rotation_error_deg\": " + number(median(r_err)) +
          ", \"wrong_poses\": " + std::to_string(wrong) +
@@ -241,7 +256,7 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
          "describe_ms,match_ms,vote_ms,verify_ms,icp_ms,total_ms,icp_inlier_ratio,grouping_"
          "inliers,dense_fallback,searched,coverage,wrong,free_space_violation,refused_no_start,"
          "refused_probe,refused_icp,refused_residual,refused_degenerate,refused_free_space,"
-         "icp_weakest_constraint\n";
+         "icp_weakest_constraint,budget_exhausted\n";
   for (const ScanResult* r : results) {
     const ScanResult& s = *r;
     const auto& m = s.r.time_ms;
@@ -256,7 +271,8 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
         << ',' << (s.wrong ? 1 : 0) << ',' << s.r.free_space_violation << ','
         << s.r.refused.no_start << ',' << s.r.refused.probe << ',' << s.r.refused.icp << ','
         << s.r.refused.residual << ',' << s.r.refused.degenerate << ','
-        << s.r.refused.free_space << ',' << s.r.icp_weakest_constraint << '\n';
+        << s.r.refused.free_space << ',' << s.r.icp_weakest_constraint << ','
+        << (s.r.budget_exhausted ? 1 : 0) << '\n';
   }
   if (!csv) throw std::runtime_error(path.string() + ": cannot write");
 }
@@ -441,8 +457,9 @@ void run(const Options& o) {
     return;
   }
   // The paper's Table III, one block of rows per pipeline.
-  std::printf("%-14s %-10s %6s %9s %6s %9s %9s %11s %11s\n", "pipeline", "set", "scans",
-              "success", "wrong", "mean s", "median s", "med. err m", "med. err deg");
+  std::printf("%-14s %-10s %6s %9s %6s %9s %9s %9s %9s %11s %11s\n", "pipeline", "set", "scans",
+              "success", "wrong", "mean s", "median s", "p99 s", "max s", "med. err m",
+              "med. err deg");
   const auto row = [](const std::string& pipeline, const std::string& name,
                       const std::vector<const ScanResult*>& rs) {
     std::vector<double> t, te, re;
@@ -458,10 +475,11 @@ void run(const Options& o) {
     }
     double mean = 0;
     for (double x : t) mean += x;
-    std::printf("%-14s %-10s %6zu %8.1f%% %6zu %9.3f %9.3f %11.3f %11.3f\n", pipeline.c_str(),
-                name.c_str(), rs.size(),
+    std::printf("%-14s %-10s %6zu %8.1f%% %6zu %9.3f %9.3f %9.3f %9.3f %11.3f %11.3f\n",
+                pipeline.c_str(), name.c_str(), rs.size(),
                 100.0 * static_cast<double>(ok) / static_cast<double>(rs.size()), wrong,
-                mean / static_cast<double>(t.size()), median(t), median(te), median(re));
+                mean / static_cast<double>(t.size()), median(t), percentile(t, 0.99),
+                percentile(t, 1.0), median(te), median(re));
   };
   for (const std::string& p : pipelines) {
     const std::string name = key(p);
@@ -499,7 +517,7 @@ void add_eval_localization_command(CLI::App& app) {
       "localized against the database; success = localized with the pose within 3 m of the "
       "ground truth, wrong = localized farther than that; queries: recorded scan sets "
       "(--scans) and/or posed clouds (--query-clouds with --query-poses); per set and overall: "
-      "success rate, wrong poses, mean and median time per scan [s] "
+      "success rate, wrong poses, mean, median, p90, p99 and max time per scan [s] "
       "(localize() wall clock, without reading the recording), median translation [m] and "
       "rotation [deg] error of the successes. Writes RESULTS_DIR/results.json and scans.csv "
       "(per scan, with the per-stage times [ms] and the scan's coverage: the share of its points "
@@ -549,8 +567,8 @@ void add_eval_localization_command(CLI::App& app) {
                 "\"verify-nearest\"");
   cmd->add_flag("--json", o->json,
                 "Print {\"pipelines\": {\"ishot-voting\": {SET: {success_rate, mean_s, median_s, "
-                "median_translation_error_m, median_rotation_error_deg, wrong_poses, scans, "
-                "coverage: {\">=90%\": {scans, success_rate, wrong_poses}, ...}}, ..., overall}}}");
+                "p90_s, p99_s, max_s, budget_exhausted, median_translation_error_m, "
+                "median_rotation_error_deg, wrong_poses, scans, coverage: {\">=90%\": {scans, success_rate, wrong_poses}, ...}}, ..., overall}}}");
   cmd->callback([o] {
     try {
       run(*o);

@@ -90,6 +90,7 @@ void run(const Options& o) {
     j += ", \"candidates_tried\": " + std::to_string(r.candidates_tried);
     j += ", \"dense_fallback\": " + std::string(r.dense_fallback ? "true" : "false");
     j += ", \"searched\": " + std::string(r.searched ? "true" : "false");
+    j += ", \"budget_exhausted\": " + std::string(r.budget_exhausted ? "true" : "false");
     const localizer::Refusals& f = r.refused;
     j += ", \"refused\": {\"no_start\": " + std::to_string(f.no_start) +
          ", \"probe\": " + std::to_string(f.probe) + ", \"icp\": " + std::to_string(f.icp) +

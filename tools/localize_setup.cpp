@@ -60,6 +60,12 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
                  "less than this (share of full constraint, 0..1/3; 0 = no test)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd.add_option("--time-budget-ms", o.config.time_budget_ms,
+                 "Wall-clock budget of one scan's localization [ms]: on expiry the pose accepted "
+                 "so far, else status \"budget exhausted\" (never a pose that failed a gate); "
+                 "0 = unbounded")
+      ->check(CLI::Range(0.0, 1e7))
+      ->capture_default_str();
   cmd.add_option("--competitors", o.config.uniqueness.competitors,
                  "Uniqueness: the voter's next best places also verified after a pose is "
                  "accepted; one that accepts the scan more than 3 m / 15 deg away makes it "

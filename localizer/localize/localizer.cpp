@@ -71,6 +71,8 @@ const char* to_string(LocalizeStatus status) noexcept {
       return "not verified";
     case LocalizeStatus::kAmbiguous:
       return "ambiguous";
+    case LocalizeStatus::kBudgetExhausted:
+      return "budget exhausted";
   }
   return "?";
 }
@@ -164,6 +166,15 @@ struct Localizer::State {
   double min_weakest_constraint;
   double search_accept_residual_m2;  // LocalizerConfig's, or relative to the map's fit level
   Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
+  int64_t deadline_ns = 0;  // monotonic; 0 = no time budget
+
+  // The time budget ran out: noted in r, and every loop stops at its next step.
+  bool expired(LocalizeResult& r) {
+    if (deadline_ns > 0 && !r.budget_exhausted && platform::monotonic_ns() >= deadline_ns) {
+      r.budget_exhausted = true;
+    }
+    return r.budget_exhausted;
+  }
 
   State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
         PlaceVoter& v, int workers)
@@ -220,7 +231,7 @@ struct Localizer::State {
   // described; returns voter.decided().
   bool vote(std::size_t& next, std::size_t use, const LocalizerConfig& config,
             platform::WorkerPool& pool, LocalizeResult& r) {
-    while (next < use && !voter.decided()) vote_batch(next, use, config, pool, r);
+    while (next < use && !voter.decided() && !expired(r)) vote_batch(next, use, config, pool, r);
     return voter.decided();
   }
 
@@ -438,6 +449,7 @@ struct Localizer::State {
     // 0.017-0.033 m^2, their full ICP ends at 0.014-0.018).
     const double probe_gate_m2 = std::max(dense.probe_residual_m2, gate.max_residual_m2);
     for (const SearchPose& p : search_poses) {
+      if (expired(r)) return false;
       Eigen::Isometry3d T_centre_base = Eigen::Isometry3d::Identity();
       T_centre_base.linear() =
           Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -476,6 +488,7 @@ struct Localizer::State {
     int checked = 0;
     for (const PlaceScore& rival : rivals) {
       if (checked == u.competitors) break;
+      if (expired(r)) return true;  // unchecked: no pose rather than an unproven one
       if (rival.place == accepted.place ||
           (db.T_world_base(rival.place).translation() - at).norm() <= u.near_m) {
         continue;
@@ -565,6 +578,9 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
   if (config_.max_candidates < 1) {
     throw std::invalid_argument("LocalizerConfig.max_candidates must be >= 1");
   }
+  if (!(config_.time_budget_ms >= 0.0) || !std::isfinite(config_.time_budget_ms)) {
+    throw std::invalid_argument("LocalizerConfig.time_budget_ms must be finite and >= 0 [ms]");
+  }
   const DenseFallbackConfig& dense = config_.dense_fallback;
   if (!(dense.spacing_m > 0.0f) || !std::isfinite(dense.spacing_m)) {
     throw std::invalid_argument("LocalizerConfig.dense_fallback.spacing_m must be finite and > 0");
@@ -603,6 +619,9 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   State& s = *state_;
   LocalizeResult r;
   const int64_t t_start = platform::monotonic_ns();
+  s.deadline_ns = config_.time_budget_ms > 0.0
+                      ? t_start + static_cast<int64_t>(config_.time_budget_ms * 1e6)
+                      : 0;
   s.prepare(scan, intensity_calibrated, viewpoint, pool);
   s.scan_shot_ready = false;
   s.tried.clear();
@@ -621,7 +640,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   s.voter.reset();
   r.status = LocalizeStatus::kNoCandidate;
   std::size_t next = 0;  // position in s.order of the next keypoint to describe
-  while (r.candidates_tried < config_.max_candidates) {
+  while (r.candidates_tried < config_.max_candidates && !s.expired(r)) {
     // After a rejection at least one more batch: the renormalised posterior of the first batch
     // alone would send the whole verification budget to its runners-up.
     if (r.candidates_tried > 0 && next < use) s.vote_batch(next, use, config_, pool, r);
@@ -644,10 +663,12 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
         below_min = true;
         break;
       }
+      if (s.expired(r)) break;
       if (s.verify(candidate, config_, pool, r)) {
         if (s.has_rival(candidate, config_, pool, r)) {
-          r.success = false;  // no pose rather than one of two
-          r.status = LocalizeStatus::kAmbiguous;
+          r.success = false;  // no pose rather than one of two (or than an unchecked one)
+          r.status = r.budget_exhausted ? LocalizeStatus::kBudgetExhausted
+                                        : LocalizeStatus::kAmbiguous;
           r.T_map_base = Eigen::Isometry3d::Identity();
         }
         r.time_ms.total = ms_since(t_start);
@@ -659,11 +680,13 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   }
   if (r.candidates_tried > 0) r.status = LocalizeStatus::kNotVerified;
   const DenseFallbackConfig& dense = config_.dense_fallback;
-  if (n < static_cast<std::size_t>(std::max(dense.below_keypoints, 0)) && !s.tried.empty()) {
+  if (n < static_cast<std::size_t>(std::max(dense.below_keypoints, 0)) && !s.tried.empty() &&
+      !s.expired(r)) {
     const int64_t t = platform::monotonic_ns();
     s.describe_dense(dense.spacing_m, pool);
     r.time_ms.verify += ms_since(t);
     for (const PlaceScore& candidate : s.tried) {
+      if (s.expired(r)) break;
       if (s.verify_dense(candidate, config_, pool, r)) {
         r.dense_fallback = true;
         break;
@@ -683,12 +706,13 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   }
   const Acceptance search_gate =
       keypoint_poor ? fallback_gate(config_) : Acceptance{s.search_accept_residual_m2, false};
-  for (std::size_t i = 0; i < searches && !r.success; ++i) {
+  for (std::size_t i = 0; i < searches && !r.success && !s.expired(r); ++i) {
     if (s.search_place(s.tried[i], config_, search_gate, pool, r)) {
       r.searched = true;
       r.dense_fallback = keypoint_poor;
     }
   }
+  if (!r.success && r.budget_exhausted) r.status = LocalizeStatus::kBudgetExhausted;
   r.time_ms.total = ms_since(t_start);
   return r;
 }

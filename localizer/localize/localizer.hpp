@@ -121,6 +121,12 @@ struct LocalizerConfig {
   // 0.03 over the BALM yard's level of 0.0256 m^2 (the gate was chosen there); the simulator's
   // level is ~0.0045. 0 = always the fixed gate.
   double search_accept_fit_ratio = 1.2;
+  // Wall-clock budget of one localize() [ms], 0 = unbounded. Checked before every voting batch,
+  // verification, rival, dense-fallback place, searched place and search pose, so a scan
+  // overruns it by at most one of those steps (an ICP: ~20-50 ms). On expiry the result is the
+  // pose accepted so far, if any, else status kBudgetExhausted; never a pose that failed a
+  // gate. A scan whose uniqueness check is cut short gives no pose either.
+  double time_budget_ms = 0.0;
 };
 
 enum class LocalizeStatus : uint8_t {
@@ -129,6 +135,7 @@ enum class LocalizeStatus : uint8_t {
   kNoCandidate,  // no place received a vote
   kNotVerified,  // every candidate failed grouping or ICP acceptance
   kAmbiguous,    // two places accepted the scan at poses far apart (UniquenessConfig)
+  kBudgetExhausted,  // LocalizerConfig::time_budget_ms ran out before any pose was accepted
 };
 [[nodiscard]] const char* to_string(LocalizeStatus status) noexcept;
 
@@ -165,6 +172,7 @@ struct LocalizeResult {
   bool decided = false;  // the voter stopped before the last keypoint (the first time)
   bool dense_fallback = false;  // the pose came from the dense fallback (DenseFallbackConfig)
   bool searched = false;        // ... from its correlative search (dense_fallback is true too)
+  bool budget_exhausted = false;  // time_budget_ms ran out (the steps after it were skipped)
   Refusals refused;
   StageTimesMs time_ms;
 };

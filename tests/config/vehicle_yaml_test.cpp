@@ -89,6 +89,7 @@ void expect_same(const VehicleConfig& a, const VehicleConfig& b) {
   EXPECT_EQ(a.localize.search_every_scan, b.localize.search_every_scan);
   EXPECT_EQ(a.localize.search_fit_ratio, b.localize.search_fit_ratio);
   EXPECT_EQ(a.localize.search_residual_m2, b.localize.search_residual_m2);
+  EXPECT_EQ(a.localize.time_budget_ms, b.localize.time_budget_ms);
   EXPECT_EQ(a.warmup_scans, b.warmup_scans);
   EXPECT_EQ(a.test_localize_delay_s, b.test_localize_delay_s);
 }
@@ -147,6 +148,7 @@ localize:
   search_every_scan: false
   search_fit_ratio: 2.5
   search_residual_m2: 0.04
+  time_budget_ms: 800
 warmup_scans: 4
 )",
                                              "full.yaml");
@@ -192,6 +194,7 @@ warmup_scans: 4
   EXPECT_FALSE(c.localize.search_every_scan);
   EXPECT_EQ(c.localize.search_fit_ratio, 2.5);
   EXPECT_EQ(c.localize.search_residual_m2, 0.04);
+  EXPECT_EQ(c.localize.time_budget_ms, 800.0);
   EXPECT_EQ(c.warmup_scans, 4);
   EXPECT_EQ(c.test_localize_delay_s, 0.0);  // never read from a file
 }
@@ -458,6 +461,8 @@ TEST(VehicleConfigValidate, EachBadValueIsNamed) {
        "localize.competitors must be 0..100, got -1"},
       {"fit ratio", [](VehicleConfig& c) { c.localize.search_fit_ratio = nan; },
        "localize.search_fit_ratio"},
+      {"budget", [](VehicleConfig& c) { c.localize.time_budget_ms = -1.0; },
+       "localize.time_budget_ms"},
       {"search residual", [](VehicleConfig& c) { c.localize.search_residual_m2 = 0.0; },
        "localize.search_residual_m2 must be a finite number > 0 [m^2], got 0"},
       {"rotations 0", [](VehicleConfig& c) { c.localize.rotations = 0; },
@@ -559,6 +564,7 @@ TEST(VehicleYaml, TheDocumentedExampleParsesToTheDefaults) {
                           "search_every_scan:",
                           "search_fit_ratio:",
                           "search_residual_m2:",
+                          "time_budget_ms:",
                           "warmup_scans:"}) {
     EXPECT_THAT(text, HasSubstr(key)) << key;
   }

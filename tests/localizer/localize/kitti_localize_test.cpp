@@ -391,6 +391,46 @@ TEST_F(KittiLocalize, AScanThatFitsTwoPlacesIsAmbiguous) {
   EXPECT_EQ(t.candidates_tried, 1);
 }
 
+// The time budget: a budget that has run out when the scan is prepared stops before any
+// verification with no pose; an ample one changes nothing, bit for bit, against no budget.
+TEST_F(KittiLocalize, TimeBudgetBoundsTheWorkAndAnAmpleOneChangesNothing) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  CountingVoter voter(keypoints_per_place(db_->view()), {});
+  LocalizerConfig tiny;
+  tiny.time_budget_ms = 1e-3;  // 1 us: spent by the preparation alone
+  Localizer bounded(db_->view(), f.features, f.intensity, tiny, voter, pool_->size());
+  const LocalizeResult t = bounded.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_FALSE(t.success);
+  EXPECT_TRUE(t.budget_exhausted);
+  EXPECT_EQ(t.status, LocalizeStatus::kBudgetExhausted) << to_string(t.status);
+  EXPECT_EQ(t.candidates_tried, 0);  // bounded work: nothing verified ...
+  EXPECT_EQ(t.batches, 0);           // ... nothing voted
+  EXPECT_TRUE(t.T_map_base.isApprox(Eigen::Isometry3d::Identity()));
+
+  LocalizerConfig ample;
+  ample.time_budget_ms = 1e6;
+  Localizer unbounded(db_->view(), f.features, f.intensity, LocalizerConfig{}, voter,
+                      pool_->size());
+  Localizer generous(db_->view(), f.features, f.intensity, ample, voter, pool_->size());
+  for (const int frame : {95, 199}) {
+    const LocalizeResult a = unbounded.localize(query(frame), {}, Eigen::Vector3f::Zero(), *pool_);
+    const LocalizeResult b = generous.localize(query(frame), {}, Eigen::Vector3f::Zero(), *pool_);
+    ASSERT_TRUE(a.success) << frame;
+    ASSERT_TRUE(b.success) << frame;
+    EXPECT_FALSE(b.budget_exhausted);
+    EXPECT_EQ(a.place_id, b.place_id);
+    EXPECT_EQ(a.candidates_tried, b.candidates_tried);
+    EXPECT_EQ(std::memcmp(a.T_map_base.matrix().data(), b.T_map_base.matrix().data(),
+                          sizeof(double) * 16),
+              0)
+        << frame;
+  }
+  LocalizerConfig negative;
+  negative.time_budget_ms = -1.0;
+  EXPECT_THROW(Localizer(db_->view(), f.features, f.intensity, negative, voter, pool_->size()),
+               std::invalid_argument);
+}
+
 TEST_F(KittiLocalize, DenseFallbackLocalizesAScanWithTooFewKeypointsForACluster) {
   LocalizerConfig config;
   config.dense_fallback.accept_residual_m2 = 0.01;
