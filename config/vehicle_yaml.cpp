@@ -188,12 +188,11 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
     read(*s, "udp", c.outputs.udp);
     read(*s, "health_period_s", c.outputs.health_period_s);
   }
-  if (const auto s =
-          section(root, "localize",
-                  {"seed", "xi", "max_candidates", "rotations", "max_range_m", "dense_residual_m2",
-                   "max_free_space_violation", "min_weakest_constraint", "competitors",
-                   "search_every_scan", "search_fit_ratio", "search_residual_m2",
-                   "time_budget_ms"})) {
+  if (const auto s = section(
+          root, "localize",
+          {"seed", "xi", "max_candidates", "rotations", "max_range_m", "dense_residual_m2",
+           "max_free_space_violation", "min_weakest_constraint", "competitors", "search_every_scan",
+           "search_fit_ratio", "search_residual_m2", "time_budget_ms"})) {
     read(*s, "seed", c.localize.seed);
     read(*s, "xi", c.localize.xi);
     read(*s, "max_candidates", c.localize.max_candidates);

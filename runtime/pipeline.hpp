@@ -68,7 +68,7 @@ struct PipelineStats {
   // localize
   uint64_t localized = 0, not_localized = 0;
   uint64_t budget_exhausted = 0;  // scans whose localize() ran out of time_budget_ms
-  uint64_t results_dropped = 0;  // the owner did not poll results fast enough
+  uint64_t results_dropped = 0;   // the owner did not poll results fast enough
   // latency [ms]: p50 / p95 / p99 / max
   struct Percentiles {
     uint64_t count = 0;

@@ -162,11 +162,11 @@ std::string results_json(const std::vector<DescriptorRun>& runs, const std::vect
 }
 
 struct Options {
-  std::string map;                 // a recorded mapping drive, or ...
-  PosedCloudOptions map_clouds;    // ... posed clouds (--clouds, --poses, ...)
+  std::string map;                  // a recorded mapping drive, or ...
+  PosedCloudOptions map_clouds;     // ... posed clouds (--clouds, --poses, ...)
   localizer::PathPlaceConfig path;  // their places (--place-spacing-m, --place-window-m)
-  std::vector<std::string> scans;  // recorded query sets, and/or ...
-  PosedCloudOptions query;         // ... posed query clouds (--query-clouds, ...)
+  std::vector<std::string> scans;   // recorded query sets, and/or ...
+  PosedCloudOptions query;          // ... posed query clouds (--query-clouds, ...)
   std::string query_name;
   CloudFormatOptions format;
   float intensity_scale = 0.0f;  // 0: 100 for a recording map, the map's own for clouds
@@ -190,10 +190,10 @@ std::string settings_json(const Options& o, const localizer::FeatureConfig& feat
     std::snprintf(text, sizeof text, "%.7g", v);
     return std::string(text);
   };
-  const std::string places =
-      o.map.empty() ? ", \"place_window_m\": " + setting(o.path.window_m)
-                    : ", \"place_half_window_s\": " +
-                          setting(static_cast<double>(o.places.half_window_ns) * 1e-9);
+  const std::string places = o.map.empty()
+                                 ? ", \"place_window_m\": " + setting(o.path.window_m)
+                                 : ", \"place_half_window_s\": " +
+                                       setting(static_cast<double>(o.places.half_window_ns) * 1e-9);
   return ", \"tp_radius_m\": " + setting(o.tp_radius_m) +
          ", \"settings\": {\"place_spacing_m\": " + setting(o.places.spacing_m) + places +
          ", \"iss_non_max_radius_m\": " + setting(iss.non_max_radius_m) +
@@ -202,8 +202,7 @@ std::string settings_json(const Options& o, const localizer::FeatureConfig& feat
          ", \"iss_density_radius_m\": " + setting(iss.density_radius_m) +
          ", \"intensity_weight\": " + setting(features.ishot.intensity_weight) +
          ", \"intensity_scale\": " + setting(features.ishot.intensity_scale) +
-         ", \"calibrated_intensity_scale\": " + setting(features.calibrated_intensity_scale) +
-         "}";
+         ", \"calibrated_intensity_scale\": " + setting(features.calibrated_intensity_scale) + "}";
 }
 
 // The map's places (world frame) with the sensor position each was seen from.
@@ -274,9 +273,9 @@ std::vector<QuerySet> read_query_sets(const Options& o, const calib::IntensityLu
     }
   }
   if (!o.query.clouds.empty()) {
-    const std::string name =
-        o.query_name.empty() ? fs::path(o.query.clouds).lexically_normal().filename().string()
-                             : o.query_name;
+    const std::string name = o.query_name.empty()
+                                 ? fs::path(o.query.clouds).lexically_normal().filename().string()
+                                 : o.query_name;
     QuerySet* q = add_set(name.empty() ? "clouds" : name, "--query-clouds");
     const CloudFormat format = parse_cloud_format(o.format.cloud_format);
     for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
@@ -472,8 +471,8 @@ void run(const Options& o) {
   std::fprintf(stderr,
                "eval-descriptors: %zu places from %llu map points (%.1f s); %zu place keypoints; "
                "%zu flagged scans; results in %s\n",
-               places.size(), map.points, map_assembly_s,
-               place_keypoints, flagged_scans, out_dir.c_str());
+               places.size(), map.points, map_assembly_s, place_keypoints, flagged_scans,
+               out_dir.c_str());
   if (o.json) {
     std::fputs(results_json(runs, sets, shot, places.size(), false).c_str(), stdout);
     return;

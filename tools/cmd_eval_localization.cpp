@@ -115,8 +115,8 @@ struct ScanResult {
   localizer::LocalizeResult r;
   double translation_error_m = 0, rotation_error_deg = 0;
   double coverage = NAN;  // share of the scan's points the map has seen (MapCoverage)
-  bool success = false;  // localized and within success_radius_m
-  bool wrong = false;    // localized, but farther than success_radius_m from the truth
+  bool success = false;   // localized and within success_radius_m
+  bool wrong = false;     // localized, but farther than success_radius_m from the truth
 };
 
 // The coverage bins of the results (MapCoverage): [min, max) shares, the top one closed.
@@ -124,10 +124,8 @@ struct CoverageBin {
   const char* name;
   double min, max;
 };
-constexpr std::array<CoverageBin, 4> kCoverageBins{{{">=90%", 0.9, 1.01},
-                                                     {"70-90%", 0.7, 0.9},
-                                                     {"50-70%", 0.5, 0.7},
-                                                     {"<50%", -1.0, 0.5}}};
+constexpr std::array<CoverageBin, 4> kCoverageBins{
+    {{">=90%", 0.9, 1.01}, {"70-90%", 0.7, 0.9}, {"50-70%", 0.5, 0.7}, {"<50%", -1.0, 0.5}}};
 bool in_bin(const ScanResult& s, const CoverageBin& b) {
   return s.coverage >= b.min && s.coverage < b.max;
 }
@@ -167,8 +165,8 @@ std::string coverage_json(const std::vector<const ScanResult*>& rs) {
       ok += s->success ? 1 : 0;
       wrong += s->wrong ? 1 : 0;
     }
-    j += std::string(j.empty() ? "" : ", ") + json_string(b.name) + ": {\"scans\": " +
-         std::to_string(n) + ", \"success_rate\": " +
+    j += std::string(j.empty() ? "" : ", ") + json_string(b.name) +
+         ": {\"scans\": " + std::to_string(n) + ", \"success_rate\": " +
          number(n == 0 ? NAN : static_cast<double>(ok) / static_cast<double>(n)) +
          ", \"wrong_poses\": " + std::to_string(wrong) + "}";
   }
@@ -267,12 +265,11 @@ void write_scans_csv(const fs::path& path, const std::vector<const ScanResult*>&
         << (s.r.decided ? 1 : 0) << ',' << s.r.candidates_tried << ',' << m.prepare << ','
         << m.describe << ',' << m.match << ',' << m.vote << ',' << m.verify << ',' << m.icp << ','
         << m.total << ',' << s.r.icp_inlier_ratio << ',' << s.r.grouping_inliers << ','
-        << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << ',' << s.coverage
-        << ',' << (s.wrong ? 1 : 0) << ',' << s.r.free_space_violation << ','
-        << s.r.refused.no_start << ',' << s.r.refused.probe << ',' << s.r.refused.icp << ','
-        << s.r.refused.residual << ',' << s.r.refused.degenerate << ','
-        << s.r.refused.free_space << ',' << s.r.icp_weakest_constraint << ','
-        << (s.r.budget_exhausted ? 1 : 0) << '\n';
+        << (s.r.dense_fallback ? 1 : 0) << ',' << (s.r.searched ? 1 : 0) << ',' << s.coverage << ','
+        << (s.wrong ? 1 : 0) << ',' << s.r.free_space_violation << ',' << s.r.refused.no_start
+        << ',' << s.r.refused.probe << ',' << s.r.refused.icp << ',' << s.r.refused.residual << ','
+        << s.r.refused.degenerate << ',' << s.r.refused.free_space << ','
+        << s.r.icp_weakest_constraint << ',' << (s.r.budget_exhausted ? 1 : 0) << '\n';
   }
   if (!csv) throw std::runtime_error(path.string() + ": cannot write");
 }
@@ -325,9 +322,9 @@ void run(const Options& o) {
   }
   if (!o.query.clouds.empty()) {
     if (lut) throw ToolInputError("--intensity applies to recordings, not --query-clouds");
-    const std::string name =
-        o.query_name.empty() ? fs::path(o.query.clouds).lexically_normal().filename().string()
-                             : o.query_name;
+    const std::string name = o.query_name.empty()
+                                 ? fs::path(o.query.clouds).lexically_normal().filename().string()
+                                 : o.query_name;
     add_set(name.empty() ? "clouds" : name, "--query-clouds");
     const CloudFormat format = parse_cloud_format(o.format.cloud_format);
     for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
@@ -397,8 +394,8 @@ void run(const Options& o) {
       s.coverage = covered;
       if (p == "ishot-voting") {
         if (nearest) nearest->set_truth(g.T_world_base.translation());
-        s.r = setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint,
-                                        pool);
+        s.r =
+            setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
       } else if (p == "shot-global") {
         s.r = shot_global->localize(scan.cloud, scan.viewpoint, pool);
       } else if (p == "gestalt-voting") {
@@ -408,8 +405,7 @@ void run(const Options& o) {
       }
       s.translation_error_m = (s.r.T_map_base.translation() - g.T_world_base.translation()).norm();
       s.rotation_error_deg =
-          Eigen::AngleAxisd(s.r.T_map_base.linear().transpose() * g.T_world_base.linear())
-              .angle() *
+          Eigen::AngleAxisd(s.r.T_map_base.linear().transpose() * g.T_world_base.linear()).angle() *
           180.0 / M_PI;
       s.success = s.r.success && s.translation_error_m <= o.success_radius_m;
       s.wrong = s.r.success && !s.success;
@@ -441,8 +437,7 @@ void run(const Options& o) {
                       sets, mine_all);
     j += (q == 0 ? "" : ", ") + json_string(name) + ": {";
     for (std::size_t s = 0; s < sets.size(); ++s) {
-      j += (s == 0 ? "" : ", ") + json_string(sets[s]) + ": " +
-           summary_json(of(name, &sets[s]));
+      j += (s == 0 ? "" : ", ") + json_string(sets[s]) + ": " + summary_json(of(name, &sets[s]));
     }
     j += ", \"overall\": " + summary_json(of(name, nullptr)) + "}";
   }
@@ -487,9 +482,10 @@ void run(const Options& o) {
     row(name, "overall", of(name, nullptr));
   }
   // Success by how much of each scan the map has seen (all sets together).
-  std::printf("\n%-14s %-10s %6s %9s %6s   (coverage: share of scan points within 0.3 m of the "
-              "map at the true pose)\n",
-              "pipeline", "coverage", "scans", "success", "wrong");
+  std::printf(
+      "\n%-14s %-10s %6s %9s %6s   (coverage: share of scan points within 0.3 m of the "
+      "map at the true pose)\n",
+      "pipeline", "coverage", "scans", "success", "wrong");
   for (const std::string& p : pipelines) {
     const std::string name = key(p);
     for (const CoverageBin& b : kCoverageBins) {
@@ -568,7 +564,8 @@ void add_eval_localization_command(CLI::App& app) {
   cmd->add_flag("--json", o->json,
                 "Print {\"pipelines\": {\"ishot-voting\": {SET: {success_rate, mean_s, median_s, "
                 "p90_s, p99_s, max_s, budget_exhausted, median_translation_error_m, "
-                "median_rotation_error_deg, wrong_poses, scans, coverage: {\">=90%\": {scans, success_rate, wrong_poses}, ...}}, ..., overall}}}");
+                "median_rotation_error_deg, wrong_poses, scans, coverage: {\">=90%\": {scans, "
+                "success_rate, wrong_poses}, ...}}, ..., overall}}}");
   cmd->callback([o] {
     try {
       run(*o);

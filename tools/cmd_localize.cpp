@@ -144,9 +144,10 @@ void add_localize_command(CLI::App& app) {
       "places over 10 m away also accepts, 3 m or 15 deg off (status \"ambiguous\"). Every "
       "accepted pose must be free-space consistent: at most 8 % of the place's points in view may "
       "lie where the scan saw through (\"free_space_violation\"). Every refusal is counted at the "
-      "gate that stopped it (\"refused\": no_start, probe, icp, residual, degenerate, free_space; printed "
-      "for a scan that is not localized). Exit code 0 localized, 1 not, "
-      "2 bad input");
+      "gate that stopped it (\"refused\": no_start, probe, icp, residual, degenerate, "
+      "free_space; printed for a scan that is not localized). With --time-budget-ms, a scan "
+      "whose budget ran out says \"budget_exhausted\": true. Exit code 0 localized, 1 not, 2 "
+      "bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
   cmd->add_option("--model", o->model,
                   "Voting model YAML (ishot fit-model); without it plain vote counting");

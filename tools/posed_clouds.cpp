@@ -201,8 +201,7 @@ float cloud_intensity_scale(const std::vector<PosedCloudFile>& clouds, CloudForm
   try {
     return localizer::intensity_scale_from(intensities);
   } catch (const std::invalid_argument& e) {
-    throw ToolInputError(std::string("the map's clouds: ") + e.what() +
-                         "; give --intensity-scale");
+    throw ToolInputError(std::string("the map's clouds: ") + e.what() + "; give --intensity-scale");
   }
 }
 

@@ -50,8 +50,8 @@ struct PosedCloudFile {
 // its centre cloud, the points of its member clouds in the world frame, each member cut first
 // at cut_range_m around its own sensor (0 = no cut). The id is left 0 for the caller.
 [[nodiscard]] localizer::Place read_path_place(const std::vector<PosedCloudFile>& clouds,
-                                               const localizer::PathPlace& plan,
-                                               CloudFormat format, float cut_range_m);
+                                               const localizer::PathPlace& plan, CloudFormat format,
+                                               float cut_range_m);
 
 // ISHOT's intensity scale of a map made of these clouds (localizer::intensity_scale_from) over
 // the raw intensities of up to max_clouds of them, evenly spread (reading them is the cost).

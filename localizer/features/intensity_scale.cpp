@@ -8,8 +8,7 @@
 
 namespace ishot::localizer {
 
-float intensity_scale_from(std::span<const float> intensities,
-                           const IntensityScaleConfig& config) {
+float intensity_scale_from(std::span<const float> intensities, const IntensityScaleConfig& config) {
   if (!(config.percentile > 0.0 && config.percentile <= 1.0) || config.max_samples == 0) {
     throw std::invalid_argument(
         "IntensityScaleConfig: percentile must be in (0, 1] and max_samples > 0");
@@ -29,10 +28,9 @@ float intensity_scale_from(std::span<const float> intensities,
                    sample.end());
   const float scale = sample[rank];
   if (!(scale > 0.0f)) {
-    throw std::invalid_argument("intensity scale: the " +
-                                std::to_string(100.0 * config.percentile) +
-                                " % percentile of the intensities is not positive (" +
-                                std::to_string(scale) + ")");
+    throw std::invalid_argument(
+        "intensity scale: the " + std::to_string(100.0 * config.percentile) +
+        " % percentile of the intensities is not positive (" + std::to_string(scale) + ")");
   }
   return scale;
 }

@@ -161,8 +161,9 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
   // acceptance use every point.
   const std::size_t stride =
       config_.max_iteration_points > 0
-          ? std::max<std::size_t>(1, (n + static_cast<std::size_t>(config_.max_iteration_points) -
-                                      1) / static_cast<std::size_t>(config_.max_iteration_points))
+          ? std::max<std::size_t>(1,
+                                  (n + static_cast<std::size_t>(config_.max_iteration_points) - 1) /
+                                      static_cast<std::size_t>(config_.max_iteration_points))
           : 1;
   const auto evaluate = [&](const Eigen::Isometry3d& T, float gate_m, double kernel_m,
                             std::size_t step) {

@@ -35,8 +35,8 @@ std::optional<double> map_fit_residual_m2(const PlaceDbView& db, const FitLevelC
       load_icp_target(db, i, target, target_normals);
       load_icp_target(db, j, source, source_normals);
       const NeighborSearch search(target);
-      const IcpResult r = icp.align(source, target, target_normals, search,
-                                    Eigen::Isometry3d::Identity(), pool);
+      const IcpResult r =
+          icp.align(source, target, target_normals, search, Eigen::Isometry3d::Identity(), pool);
       if (r.converged && r.inlier_ratio >= config.icp.accept_inlier_ratio) {
         residuals.push_back(r.residual_m2);
       }

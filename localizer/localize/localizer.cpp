@@ -153,7 +153,7 @@ struct Localizer::State {
   Cloud probe_source;  // every k-th scan voxel, at most DenseFallbackConfig::probe_points
   std::vector<SearchPose> search_poses;
   std::vector<PlaceScore> rivals;  // has_rival's candidates
-  Cloud level_scan;  // the scan levelled (level_for_search), empty when level already
+  Cloud level_scan;                // the scan levelled (level_for_search), empty when level already
   Normals level_normals;
   Eigen::Isometry3d T_level_base = Eigen::Isometry3d::Identity();
   Cloud centre_target;  // the place in the frame of its centre pose (the search's frame)
@@ -166,7 +166,7 @@ struct Localizer::State {
   double min_weakest_constraint;
   double search_accept_residual_m2;  // LocalizerConfig's, or relative to the map's fit level
   Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
-  int64_t deadline_ns = 0;  // monotonic; 0 = no time budget
+  int64_t deadline_ns = 0;                                   // monotonic; 0 = no time budget
 
   // The time budget ran out: noted in r, and every loop stops at its next step.
   bool expired(LocalizeResult& r) {
@@ -667,8 +667,8 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
       if (s.verify(candidate, config_, pool, r)) {
         if (s.has_rival(candidate, config_, pool, r)) {
           r.success = false;  // no pose rather than one of two (or than an unchecked one)
-          r.status = r.budget_exhausted ? LocalizeStatus::kBudgetExhausted
-                                        : LocalizeStatus::kAmbiguous;
+          r.status =
+              r.budget_exhausted ? LocalizeStatus::kBudgetExhausted : LocalizeStatus::kAmbiguous;
           r.T_map_base = Eigen::Isometry3d::Identity();
         }
         r.time_ms.total = ms_since(t_start);

@@ -55,11 +55,11 @@ namespace ishot::localizer {
 // accepted as above. The fallback's acceptance has no
 // fitness test (localizer.cpp: Acceptance).
 struct DenseFallbackConfig {
-  int below_keypoints = 60;           // scans with fewer keypoints get it (0 = never)
-  float spacing_m = 1.0f;             // one scan voxel (with a normal) per cell of this size
-  double accept_residual_m2 = 0.005;  // ICP residual gate on top of converged + inlier ratio
-  int search_places = 120;            // places searched, in verification order (0 = no search)
-  CorrelativeSearchConfig search;     // its poses: 4 per place within +-12 m of the centre
+  int below_keypoints = 60;               // scans with fewer keypoints get it (0 = never)
+  float spacing_m = 1.0f;                 // one scan voxel (with a normal) per cell of this size
+  double accept_residual_m2 = 0.005;      // ICP residual gate on top of converged + inlier ratio
+  int search_places = 120;                // places searched, in verification order (0 = no search)
+  CorrelativeSearchConfig search;         // its poses: 4 per place within +-12 m of the centre
   IcpConfig probe{.max_iterations = 12};  // only the pose and residual of a probe are used
   int probe_points = 1000;                // every k-th scan voxel, at most this many
   double probe_residual_m2 = 0.015;       // probes above this (or the gate) are dropped
@@ -131,10 +131,10 @@ struct LocalizerConfig {
 
 enum class LocalizeStatus : uint8_t {
   kLocalized = 0,
-  kNoKeypoints,  // the scan gave no usable keypoint / descriptor
-  kNoCandidate,  // no place received a vote
-  kNotVerified,  // every candidate failed grouping or ICP acceptance
-  kAmbiguous,    // two places accepted the scan at poses far apart (UniquenessConfig)
+  kNoKeypoints,      // the scan gave no usable keypoint / descriptor
+  kNoCandidate,      // no place received a vote
+  kNotVerified,      // every candidate failed grouping or ICP acceptance
+  kAmbiguous,        // two places accepted the scan at poses far apart (UniquenessConfig)
   kBudgetExhausted,  // LocalizerConfig::time_budget_ms ran out before any pose was accepted
 };
 [[nodiscard]] const char* to_string(LocalizeStatus status) noexcept;
@@ -165,13 +165,13 @@ struct LocalizeResult {
   double icp_fitness_m2 = 0;   // PCL-style fitness (the eps_ICP test)
   double icp_inlier_ratio = 0;
   double icp_weakest_constraint = 0;  // IcpResult::weakest_constraint of that ICP
-  double free_space_violation = 0;  // share of tested map points the scan looked through
+  double free_space_violation = 0;    // share of tested map points the scan looked through
   int grouping_inliers = 0;
   int keypoints = 0, described = 0, batches = 0;
-  int candidates_tried = 0;  // verifications, the dense fallback's included
-  bool decided = false;  // the voter stopped before the last keypoint (the first time)
-  bool dense_fallback = false;  // the pose came from the dense fallback (DenseFallbackConfig)
-  bool searched = false;        // ... from its correlative search (dense_fallback is true too)
+  int candidates_tried = 0;       // verifications, the dense fallback's included
+  bool decided = false;           // the voter stopped before the last keypoint (the first time)
+  bool dense_fallback = false;    // the pose came from the dense fallback (DenseFallbackConfig)
+  bool searched = false;          // ... from its correlative search (dense_fallback is true too)
   bool budget_exhausted = false;  // time_budget_ms ran out (the steps after it were skipped)
   Refusals refused;
   StageTimesMs time_ms;

@@ -372,7 +372,8 @@ TEST(EvalDescriptorsReal, BalmYardFromPosedClouds) {
           " --only 26-110 --query-clouds " + clouds + " --query-poses " + poses +
           " --query-frame-ids " + ids.string() +
           " --query-only 111-143 --query-name dev --cloud-format pcd --descriptors ishot,shot "
-          "--json --out " + out.string(),
+          "--json --out " +
+          out.string(),
       ishot::test::temp_dir());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const Json j = JsonParser(r.out).parse();
@@ -384,8 +385,11 @@ TEST(EvalDescriptorsReal, BalmYardFromPosedClouds) {
   const Json full = JsonParser(read_all(out / "results.json")).parse();
   EXPECT_EQ(full.members.at("places").number, 43);
   EXPECT_NEAR(full.members.at("settings").members.at("intensity_scale").number, 531, 10);
-  EXPECT_EQ(full.members.at("descriptors").members.at("shot").members.at("dev").members.at(
-                "scans").number,
+  EXPECT_EQ(full.members.at("descriptors")
+                .members.at("shot")
+                .members.at("dev")
+                .members.at("scans")
+                .number,
             17);
 }
 

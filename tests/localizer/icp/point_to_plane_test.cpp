@@ -329,7 +329,8 @@ TEST(PointToPlaneIcp, WeakestConstraintSeesACorridor) {
   // normal), J = [((p - c) x n) / L, n], weights 1 for residuals far below the kernel scale.
   const Eigen::Isometry3d T = in_room.T_target_source;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < room.source.size(); ++i) centroid += room.source.point(i).cast<double>();
+  for (std::size_t i = 0; i < room.source.size(); ++i)
+    centroid += room.source.point(i).cast<double>();
   centroid /= static_cast<double>(room.source.size());
   double r2 = 0.0;
   for (std::size_t i = 0; i < room.source.size(); ++i)

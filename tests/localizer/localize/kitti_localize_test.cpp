@@ -12,8 +12,8 @@
 #include <cstring>
 #include <fstream>
 #include <map>
-#include <sstream>
 #include <span>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -296,7 +296,7 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
   // 198 (wrong), 94 (accepted), then 0 as the one rival the uniqueness test finds farther
   // than 10 m: it does not fit.
   EXPECT_EQ(r.candidates_tried, 3);
-  EXPECT_GT(r.batches, 1);  // voted on after the rejection
+  EXPECT_GT(r.batches, 1);              // voted on after the rejection
   EXPECT_EQ(r.described, r.keypoints);  // the counting voter never decides: every keypoint
   EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 
@@ -316,7 +316,6 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
     EXPECT_EQ(s.batches, 1);
   }
 }
-
 
 // A scan with 6 keypoints (ISS-BR non-max suppression over 12 m instead of 0.8) cannot give the
 // 8 consistent correspondences a cluster needs, in any place. The dense fallback verifies the
@@ -338,8 +337,8 @@ class FixedVoter final : public PlaceVoter {
     std::erase_if(ranking_, [place](const PlaceScore& s) { return s.place == place; });
   }
   void candidates(std::size_t max_candidates, std::vector<PlaceScore>& out) const override {
-    out.assign(ranking_.begin(),
-               ranking_.begin() + static_cast<std::ptrdiff_t>(std::min(max_candidates, ranking_.size())));
+    out.assign(ranking_.begin(), ranking_.begin() + static_cast<std::ptrdiff_t>(
+                                                        std::min(max_candidates, ranking_.size())));
   }
 
  private:
