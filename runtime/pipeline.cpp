@@ -1,6 +1,7 @@
 #include "runtime/pipeline.hpp"
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <exception>
 #include <mutex>
@@ -305,6 +306,8 @@ struct Pipeline::Impl final : pipeline::ScanSink {
     }
     const int64_t t1 = platform::monotonic_ns();
     localize_latency.record_ns(t1 - t0);
+    int64_t none = -1;  // the first scan's localize() time, kept apart from the later ones'
+    first_localize_ns.compare_exchange_strong(none, t1 - t0, std::memory_order_relaxed);
     scan_to_pose.record_ns(t1 - slot.completed_mono_ns);
     (r.result.success ? localized : not_localized).add();
     if (r.result.budget_exhausted) budget_exhausted.add();
@@ -365,6 +368,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
       scans_dropped_stop;
   Counter localized, not_localized, budget_exhausted, results_dropped, localized_after_warmup;
   LatencyHistogram receive_latency, assemble_latency, localize_latency, scan_to_pose;
+  std::atomic<int64_t> first_localize_ns{-1};  // -1: no scan localized yet
   StageAllocations alloc_receive, alloc_assemble, alloc_localize;  // written at stage end
   std::mutex failure_mutex;
   std::exception_ptr failure;
@@ -436,6 +440,8 @@ PipelineStats Pipeline::stats() const noexcept {
   s.receive = percentiles(m.receive_latency);
   s.assemble = percentiles(m.assemble_latency);
   s.localize = percentiles(m.localize_latency);
+  const int64_t first_ns = m.first_localize_ns.load(std::memory_order_relaxed);
+  s.first_localize_ms = first_ns < 0 ? 0.0 : static_cast<double>(first_ns) * 1e-6;
   s.scan_to_pose = percentiles(m.scan_to_pose);
   if (finished()) {  // written by the stages as they end
     s.alloc_receive = m.alloc_receive;

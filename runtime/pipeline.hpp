@@ -77,6 +77,7 @@ struct PipelineStats {
   Percentiles receive;       // kernel receive stamp -> decoded (live only)
   Percentiles assemble;      // event queued -> assembled
   Percentiles localize;      // localize() per scan
+  double first_localize_ms = 0;  // the first scan's localize() (0: none yet), also in `localize`
   Percentiles scan_to_pose;  // scan complete -> pose ready
   StageAllocations alloc_receive, alloc_assemble, alloc_localize;
   uint64_t localized_after_warmup = 0;  // scans the localize allocations are over

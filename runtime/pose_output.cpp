@@ -77,10 +77,10 @@ std::size_t format_health_json(const PipelineStats& s, double uptime_s, bool fin
          "\"scans\": {\"complete\": %llu, \"broken\": %llu, \"incomplete\": %llu, \"overflow\": "
          "%llu, \"superseded\": %llu, \"dropped_at_stop\": %llu}, \"localized\": %llu, "
          "\"not_localized\": %llu, \"budget_exhausted\": %llu, \"results_dropped\": %llu, "
-         "\"latency_ms\": {",
+         "\"first_localize_ms\": %.3f, \"latency_ms\": {",
          u(s.scans_complete), u(s.scans_broken), u(s.scans_incomplete), u(s.scans_overflow),
          u(s.scans_superseded), u(s.scans_dropped_stop), u(s.localized), u(s.not_localized),
-         u(s.budget_exhausted), u(s.results_dropped));
+         u(s.budget_exhausted), u(s.results_dropped), s.first_localize_ms);
   append_percentiles(out, size, at, "receive", s.receive, false);
   append_percentiles(out, size, at, "assemble", s.assemble, false);
   append_percentiles(out, size, at, "localize", s.localize, false);
