@@ -78,7 +78,7 @@ struct LocalizeKnobs {
   double min_weakest_constraint = 0.003;   // ICP's weakest direction, share of full (0 = off)
   int competitors = 3;                     // rival places verified after an accepted pose (0 = off)
   bool search_every_scan = true;           // the correlative search for every scan that fails
-  double search_fit_ratio = 1.2;     // search gate = this x the map's fit level (0 = fixed gate)
+  double search_fit_ratio = 5.0;     // search gate <= this x the map's fit level (0 = fixed gate)
   double search_residual_m2 = 0.03;  // the fixed search gate [m^2]
   double time_budget_ms = 0.0;       // one scan's localization, at most [ms] (0 = unbounded)
 };

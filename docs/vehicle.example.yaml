@@ -74,9 +74,9 @@ localize:
   competitors: 3         # rival places over 10 m away verified after an accepted pose; one that
                          # fits too makes the scan ambiguous (0..100; 0 = no test)
   search_every_scan: true  # the correlative search for every scan that fails its verifications
-  search_fit_ratio: 1.2  # the search's ICP residual gate = this x the map's fit level (>= 0;
-                         # 0 = search_residual_m2)
-  search_residual_m2: 0.03  # m^2: the search's gate for a map without a fit level (> 0)
+  search_fit_ratio: 5.0  # the search's ICP residual gate, at most this x the map's fit level
+                         # (>= 0; 0 = search_residual_m2 alone)
+  search_residual_m2: 0.03  # m^2: the search's ICP residual gate (> 0)
   time_budget_ms: 0      # ms: one scan's localization at most; on expiry the pose accepted so
                          # far, else "budget exhausted" (>= 0; 0 = unbounded)
 

@@ -76,13 +76,13 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
                "Give every scan that fails its verifications the correlative search (yaw x +-12 m "
                "around each verified place, both sides levelled by their ground); default on");
   cmd.add_option("--search-residual-m2", o.config.search_accept_residual_m2,
-                 "ICP residual gate of that search's poses [m^2], for a map that does not store "
-                 "its fit level (or with --search-fit-ratio 0)")
+                 "ICP residual gate of that search's poses [m^2] (tightened by "
+                 "--search-fit-ratio)")
       ->check(CLI::Range(1e-4, 1.0))
       ->capture_default_str();
   cmd.add_option("--search-fit-ratio", o.config.search_accept_fit_ratio,
-                 "That gate as this times the map's own fit level (build-map stores how well "
-                 "its places fit each other, m^2); 0 = the fixed --search-residual-m2")
+                 "That gate at most this times the map's own fit level (build-map stores how "
+                 "well its places fit each other, m^2); 0 = --search-residual-m2 alone")
       ->check(CLI::Range(0.0, 100.0))
       ->capture_default_str();
   static const std::map<std::string, localizer::GroupingOrder> kOrders{

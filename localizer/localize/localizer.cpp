@@ -193,12 +193,12 @@ struct Localizer::State {
         min_weakest_constraint(c.min_weakest_constraint),
         search_accept_residual_m2(search_gate(d, c)) {}
 
-  // LocalizerConfig::search_accept_fit_ratio times the map's stored fit level, else the fixed
-  // search_accept_residual_m2 (a database without one, or a ratio of 0).
+  // The fixed search_accept_residual_m2, tightened to search_accept_fit_ratio times the map's
+  // stored fit level where that is lower (a database without one, or a ratio of 0: fixed).
   static double search_gate(const PlaceDbView& d, const LocalizerConfig& c) {
     if (c.search_accept_fit_ratio > 0.0) {
       if (const std::optional<double> level = stored_fit_residual_m2(d)) {
-        return c.search_accept_fit_ratio * *level;
+        return std::min(c.search_accept_residual_m2, c.search_accept_fit_ratio * *level);
       }
     }
     return c.search_accept_residual_m2;

@@ -117,10 +117,12 @@ struct LocalizerConfig {
   bool search_every_scan = true;
   double search_accept_residual_m2 = 0.03;
   // With a map that stores its own fit level (localize/fit_level.hpp: how well its places fit
-  // each other), that gate is this times the level instead: the same gate on any sensor. 1.2 =
-  // 0.03 over the BALM yard's level of 0.0256 m^2 (the gate was chosen there); the simulator's
-  // level is ~0.0045. 0 = always the fixed gate.
-  double search_accept_fit_ratio = 1.2;
+  // each other), that gate is tightened to this times the level where that is lower: a clean
+  // sensor's map (the simulator's, ~0.0015-0.005 m^2) gets a gate near its own true fits. 5 =
+  // the smallest whole ratio that accepts every true search pose of the development sets (the
+  // demo's gator 1 at 4.4 times its map's level; the BALM yard's at most 1.0). 0 = the fixed
+  // gate always.
+  double search_accept_fit_ratio = 5.0;
   // Wall-clock budget of one localize() [ms], 0 = unbounded. Checked before every voting batch,
   // verification, rival, dense-fallback place, searched place and search pose, so a scan
   // overruns it by at most one of those steps (an ICP: ~20-50 ms). On expiry the result is the
