@@ -210,6 +210,7 @@ struct MapPlaces {
   std::vector<localizer::Place> places;
   std::vector<Eigen::Vector3f> viewpoints;
   unsigned long long points = 0;  // assembled or read, before the voxel grid
+  float intensity_scale = 0.0f;   // clouds: the map's own ISHOT scale (recordings: unused)
 };
 
 // A recorded mapping drive cut into places along its trajectory (paper Sec. III-B).
@@ -238,6 +239,7 @@ MapPlaces read_cloud_map(const Options& o) {
   std::vector<Eigen::Vector3d> positions;
   for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
   MapPlaces map;
+  map.intensity_scale = cloud_intensity_scale(clouds, format);
   for (const localizer::PathPlace& plan : localizer::plan_path_places(positions, o.path)) {
     // Each cloud cut at the 40 m of a recording's places around its own sensor.
     localizer::Place place = read_path_place(clouds, plan, format, kCloudRangeM);
@@ -273,17 +275,11 @@ std::vector<QuerySet> read_query_sets(const Options& o, const calib::IntensityLu
     }
   }
   if (!o.query.clouds.empty()) {
-    const std::string name = o.query_name.empty()
-                                 ? fs::path(o.query.clouds).lexically_normal().filename().string()
-                                 : o.query_name;
-    QuerySet* q = add_set(name.empty() ? "clouds" : name, "--query-clouds");
+    QuerySet* q = add_set(query_set_name(o.query, o.query_name), "--query-clouds");
     const CloudFormat format = parse_cloud_format(o.format.cloud_format);
     for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
-      q->queries.push_back({static_cast<int>(c.frame), c.T_world_sensor, [c, format] {
-                              ScanCloud scan;
-                              scan.cloud = read_cloud(c.file, format);  // sensor frame = base
-                              return scan;
-                            }});
+      q->queries.push_back(
+          {static_cast<int>(c.frame), c.T_world_sensor, posed_cloud_loader(c, format)});
     }
   }
   if (sets.empty()) throw EvalInputError("give --scans and/or --query-clouds with --query-poses");
@@ -353,8 +349,7 @@ void run(const Options& o) {
   if (o.intensity_scale > 0.0f) {
     features.ishot.intensity_scale = o.intensity_scale;
   } else if (map_from_clouds) {
-    features.ishot.intensity_scale = cloud_intensity_scale(
-        list_posed_clouds(o.map_clouds, o.format, ""), parse_cloud_format(o.format.cloud_format));
+    features.ishot.intensity_scale = map.intensity_scale;
   }
   localizer::FeatureConfig place_features = features;
   place_features.max_range_m = 0.0f;  // the place cut already dropped measurements beyond 40 m

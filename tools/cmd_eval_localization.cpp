@@ -322,17 +322,11 @@ void run(const Options& o) {
   }
   if (!o.query.clouds.empty()) {
     if (lut) throw ToolInputError("--intensity applies to recordings, not --query-clouds");
-    const std::string name = o.query_name.empty()
-                                 ? fs::path(o.query.clouds).lexically_normal().filename().string()
-                                 : o.query_name;
-    add_set(name.empty() ? "clouds" : name, "--query-clouds");
+    add_set(query_set_name(o.query, o.query_name), "--query-clouds");
     const CloudFormat format = parse_cloud_format(o.format.cloud_format);
     for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
-      queries.push_back({sets.back(), static_cast<int>(c.frame), c.T_world_sensor, [c, format] {
-                           ScanCloud scan;
-                           scan.cloud = read_cloud(c.file, format);  // sensor frame = base
-                           return scan;
-                         }});
+      queries.push_back({sets.back(), static_cast<int>(c.frame), c.T_world_sensor,
+                         posed_cloud_loader(c, format)});
     }
   }
   std::unique_ptr<NearestPlacesVoter> nearest;

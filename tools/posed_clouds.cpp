@@ -189,6 +189,20 @@ localizer::Place read_path_place(const std::vector<PosedCloudFile>& clouds,
   return place;
 }
 
+std::string query_set_name(const PosedCloudOptions& o, const std::string& name) {
+  if (!name.empty()) return name;
+  const std::string folder = fs::path(o.clouds).lexically_normal().filename().string();
+  return folder.empty() ? "clouds" : folder;
+}
+
+std::function<ScanCloud()> posed_cloud_loader(const PosedCloudFile& c, CloudFormat format) {
+  return [c, format] {
+    ScanCloud scan;
+    scan.cloud = read_cloud(c.file, format);
+    return scan;
+  };
+}
+
 float cloud_intensity_scale(const std::vector<PosedCloudFile>& clouds, CloudFormat format,
                             std::size_t max_clouds) {
   if (clouds.empty() || max_clouds == 0) throw ToolInputError("no clouds for the intensity scale");

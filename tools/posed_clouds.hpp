@@ -7,6 +7,7 @@
 // `eval-descriptors` (--query-clouds, --query-poses, ...); --cloud-format, --pose-format and
 // --kitti-calib are shared. Every problem throws ToolInputError naming the option.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "localizer/places/path_places.hpp"
 #include "localizer/places/place_cut.hpp"
 #include "tools/cloud_files.hpp"
+#include "tools/map_inputs.hpp"
 
 namespace CLI {
 class App;
@@ -52,6 +54,13 @@ struct PosedCloudFile {
 [[nodiscard]] localizer::Place read_path_place(const std::vector<PosedCloudFile>& clouds,
                                                const localizer::PathPlace& plan, CloudFormat format,
                                                float cut_range_m);
+
+// The query side (eval-localization, eval-descriptors): the set key of --query-clouds
+// (--query-name, else the folder's name, else "clouds"), and a loader of one cloud as a scan
+// (its sensor frame is the base frame, viewpoint at the origin).
+[[nodiscard]] std::string query_set_name(const PosedCloudOptions& o, const std::string& name);
+[[nodiscard]] std::function<ScanCloud()> posed_cloud_loader(const PosedCloudFile& c,
+                                                            CloudFormat format);
 
 // ISHOT's intensity scale of a map made of these clouds (localizer::intensity_scale_from) over
 // the raw intensities of up to max_clouds of them, evenly spread (reading them is the cost).

@@ -349,17 +349,25 @@ struct Localizer::State {
     load_target(candidate.place);
     const NeighborSearch target_search(target);
     r.grouping_inliers = static_cast<int>(group.inliers.size());
-    if (gate.probe_first_m2 > 0.0) {
-      const IcpResult probe = probe_icp.align(probe_source, target, target_normals, target_search,
-                                              group.T_target_source, pool);
-      if (probe.correspondences == 0 || probe.residual_m2 > gate.probe_first_m2) {
-        ++r.refused.probe;
-        r.time_ms.icp += ms_since(t);
-        return false;
-      }
-    }
+    const bool probed = gate.probe_first_m2 <= 0.0 ||
+                        probe(group.T_target_source, target_search, gate.probe_first_m2, pool, r);
     r.time_ms.icp += ms_since(t);
+    if (!probed) return false;
     return align(candidate, group.T_target_source, target_search, gate, pool, r);
+  }
+
+  // The probe ICP (DenseFallbackConfig::probe on probe_source) against the loaded target from
+  // `start`: false, counted in r.refused.probe, when it ends above gate_m2; `end` gets its pose.
+  bool probe(const Eigen::Isometry3d& start, const NeighborSearch& target_search, double gate_m2,
+             platform::WorkerPool& pool, LocalizeResult& r, Eigen::Isometry3d* end = nullptr) {
+    const IcpResult p =
+        probe_icp.align(probe_source, target, target_normals, target_search, start, pool);
+    if (p.correspondences == 0 || p.residual_m2 > gate_m2) {
+      ++r.refused.probe;
+      return false;
+    }
+    if (end != nullptr) *end = p.T_target_source;
+    return true;
   }
 
   // ICP of the scan voxels against the loaded target from `initial`; the answer when `gate`
@@ -457,14 +465,11 @@ struct Localizer::State {
       // A short, sparse ICP first: most starts are wrong, and it tells them apart cheaply (on
       // gator 53, 1 of 161 probes was below 0.01 m^2: the true pose's).
       const int64_t t_probe = platform::monotonic_ns();
-      const IcpResult probe = probe_icp.align(probe_source, target, target_normals, target_search,
-                                              T_world_centre * T_centre_base * T_level_base, pool);
+      Eigen::Isometry3d probed;
+      const bool passed = probe(T_world_centre * T_centre_base * T_level_base, target_search,
+                                probe_gate_m2, pool, r, &probed);
       r.time_ms.icp += ms_since(t_probe);
-      if (probe.correspondences == 0 || probe.residual_m2 > probe_gate_m2) {
-        ++r.refused.probe;
-        continue;
-      }
-      if (align(candidate, probe.T_target_source, target_search, gate, pool, r)) return true;
+      if (passed && align(candidate, probed, target_search, gate, pool, r)) return true;
     }
     return false;
   }
