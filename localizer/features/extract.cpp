@@ -56,6 +56,14 @@ int descriptor_dims(DescriptorKind kind, const FeatureConfig& config) noexcept {
   return 0;
 }
 
+void PreparedCloud::reserve(std::size_t points) {
+  filtered.resize(points);  // written once, then emptied: the capacity and its pages stay
+  filtered.clear();
+  voxels_calibrated.intensity.resize(points);  // the calibrated range cut rides here
+  voxels_calibrated.intensity.clear();
+  voxel_scratch.reserve(points);
+}
+
 void prepare_cloud(const Cloud& in, const Eigen::Vector3f& viewpoint, const FeatureConfig& config,
                    platform::WorkerPool& pool, PreparedCloud& out) {
   prepare_cloud(in, {}, viewpoint, config, pool, out);

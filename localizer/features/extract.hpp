@@ -62,7 +62,7 @@ struct FeatureConfig {
   FpfhConfig fpfh;
   UscConfig usc;
   Gestalt3dConfig gestalt3d;
-  NbldConfig nbld;  // rows of 0/1 floats; nbld_pack + hamming for binary matching
+  NbldConfig nbld;            // rows of 0/1 floats; nbld_pack + hamming for binary matching
   float max_range_m = 40.0f;  // from the viewpoint (paper Sec. IV-B); <= 0 keeps everything
   float calibrated_intensity_scale = 1.0f;  // ISHOT-C: ishot with this intensity_scale
 };
@@ -85,6 +85,9 @@ struct PreparedCloud {
 
   PreparedCloud() = default;
   PreparedCloud(const PreparedCloud&) = delete;
+  // Working memory for input clouds of up to `points` points, allocated and paged in now
+  // (VoxelGridScratch::reserve): the first prepare_cloud then costs what later ones cost.
+  void reserve(std::size_t points);
   PreparedCloud& operator=(const PreparedCloud&) = delete;
 };
 

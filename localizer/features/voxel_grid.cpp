@@ -39,6 +39,11 @@ inline int64_t leaf_of(float v, double leaf) {
   return floor_of(q);
 }
 
+template <typename T>
+void grow_and_touch(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);  // value-initialised: every page written
+}
+
 // Stable LSD radix sort of (keys, order) by key, `bits` significant key bits. The result ends in
 // keys/order (the tmp vectors are ping-pong buffers).
 void radix_sort(std::vector<uint64_t>& keys, std::vector<uint32_t>& order,
@@ -356,6 +361,15 @@ void voxelize(const Cloud& in, const VoxelGridConfig& config, Cloud& out,
     out.intensity[o] = static_cast<float>(sum[3] / count);
 #endif
   }
+}
+
+void VoxelGridScratch::reserve(std::size_t points) {
+  grow_and_touch(runs, points);  // at most one run a point
+  grow_and_touch(leaves, points);
+  grow_and_touch(keys, points);
+  grow_and_touch(keys_tmp, points);
+  grow_and_touch(order, points);
+  grow_and_touch(order_tmp, points);
 }
 
 }  // namespace ishot::localizer

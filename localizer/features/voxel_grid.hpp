@@ -58,6 +58,11 @@ struct VoxelGridScratch {
   std::vector<VoxelLeaf> runs, leaves;
   std::vector<uint64_t> keys, keys_tmp;  // runs' leaf keys, sorted
   std::vector<uint32_t> order, order_tmp;
+
+  // Sizes every array for a cloud of up to `points` points and writes it once, so the pages are
+  // the process's before the first cloud arrives: growing them during the first voxelize of a
+  // 600 k point scan took ~400 ms instead of ~45.
+  void reserve(std::size_t points);
 };
 
 // Averages x, y, z and intensity of the points in each leaf; empty in -> empty out.

@@ -119,6 +119,14 @@ Acceptance fallback_gate(const LocalizerConfig& config) {
   return {config.dense_fallback.accept_residual_m2, false};
 }
 
+// A probe's 12 sparse iterations end no lower than the full ICP from the same start would: a
+// probe gate under an acceptance gate drops poses that gate would take (BALM's off-route true
+// poses probe at 0.017-0.033 m^2, their full ICP ends at 0.014-0.018), so probes pass at the
+// looser of the two.
+double probe_gate(const LocalizerConfig& config, double accept_residual_m2) {
+  return std::max(config.dense_fallback.probe_residual_m2, accept_residual_m2);
+}
+
 struct Localizer::State {
   const PlaceDbView& db;
   FeatureConfig features;
@@ -150,7 +158,8 @@ struct Localizer::State {
   std::vector<Eigen::Vector3f> dense_positions;
   CorrelativeSearch search;
   PointToPlaneIcp probe_icp;
-  Cloud probe_source;  // every k-th scan voxel, at most DenseFallbackConfig::probe_points
+  Cloud probe_source;        // every k-th scan voxel, at most probe_points (made by prepare)
+  std::size_t probe_points;  // DenseFallbackConfig::probe_points
   std::vector<SearchPose> search_poses;
   std::vector<PlaceScore> rivals;  // has_rival's candidates
   Cloud level_scan;                // the scan levelled (level_for_search), empty when level already
@@ -188,6 +197,7 @@ struct Localizer::State {
         icp(c.icp),
         search(c.dense_fallback.search),
         probe_icp(c.dense_fallback.probe),
+        probe_points(static_cast<std::size_t>(c.dense_fallback.probe_points)),  // >= 1: checked
         free_space(c.free_space),
         max_free_space_violation(c.max_free_space_violation),
         min_weakest_constraint(c.min_weakest_constraint),
@@ -257,7 +267,7 @@ struct Localizer::State {
   // SHOT correspondences scan vs the candidate place, consistency grouping, ICP from the
   // grouping's transform (Sec. IV-F); fills r's pose and ICP fields. True when ICP accepts.
   bool verify(const PlaceScore& candidate, const LocalizerConfig& config,
-              platform::WorkerPool& pool, LocalizeResult& r, double probe_first_m2 = 0.0) {
+              platform::WorkerPool& pool, LocalizeResult& r, bool probe_first) {
     tried.push_back(candidate);
     if (!scan_shot_ready) {  // SHOT of every scan keypoint, once per scan, only when needed
       const int64_t t = platform::monotonic_ns();
@@ -267,8 +277,10 @@ struct Localizer::State {
       scan_shot_ready = true;
       r.time_ms.verify += ms_since(t);
     }
+    const double accept_m2 = config.icp.accept_residual_m2;
     return verify_against(candidate, scan_shot, scan_positions, /*from_place=*/false,
-                          {config.icp.accept_residual_m2, true, probe_first_m2}, config, pool, r);
+                          {accept_m2, true, probe_first ? probe_gate(config, accept_m2) : 0.0},
+                          config, pool, r);
   }
 
   // The dense fallback's verification: each place keypoint's nearest dense scan point, and the
@@ -425,7 +437,6 @@ struct Localizer::State {
   // e.g. KITTI's camera frame), so its poses are level at the centre's height.
   bool search_place(const PlaceScore& candidate, const LocalizerConfig& config,
                     const Acceptance& gate, platform::WorkerPool& pool, LocalizeResult& r) {
-    const DenseFallbackConfig& dense = config.dense_fallback;
     ++r.candidates_tried;
     const int64_t t = platform::monotonic_ns();
     load_target(candidate.place);
@@ -452,10 +463,7 @@ struct Localizer::State {
     const NeighborSearch target_search(target);
     r.time_ms.icp += ms_since(t_icp);
     r.grouping_inliers = 0;
-    // A probe's 12 sparse iterations end no lower than the full ICP would: a probe gate under
-    // the acceptance gate drops poses it would take (BALM's off-route true poses probe at
-    // 0.017-0.033 m^2, their full ICP ends at 0.014-0.018).
-    const double probe_gate_m2 = std::max(dense.probe_residual_m2, gate.max_residual_m2);
+    const double probe_gate_m2 = probe_gate(config, gate.max_residual_m2);
     for (const SearchPose& p : search_poses) {
       if (expired(r)) return false;
       Eigen::Isometry3d T_centre_base = Eigen::Isometry3d::Identity();
@@ -481,11 +489,8 @@ struct Localizer::State {
                  platform::WorkerPool& pool, LocalizeResult& r) {
     const UniquenessConfig& u = config.uniqueness;
     if (u.competitors <= 0) return false;
-    // Rivals mostly fail; a probe ICP tells them apart before the full one (a rival that fits
-    // probes like an accepted pose: at most the probe gate, or the acceptance's residual).
-    subsample_probe_source(static_cast<std::size_t>(config.dense_fallback.probe_points));
-    const double probe_gate_m2 =
-        std::max(config.dense_fallback.probe_residual_m2, config.icp.accept_residual_m2);
+    // Rivals mostly fail; a probe ICP tells them apart before the full one, whatever
+    // LocalizerConfig::probe_first says.
     // Near places are skipped, so look further down the ranking than `competitors`.
     voter.candidates(4 * static_cast<std::size_t>(u.competitors) + 1, rivals);
     const double max_angle_rad = u.distinct_deg * std::numbers::pi / 180.0;
@@ -501,7 +506,7 @@ struct Localizer::State {
       ++checked;
       LocalizeResult trial = r;
       trial.success = false;
-      const bool fits = verify(rival, config, pool, trial, probe_gate_m2);
+      const bool fits = verify(rival, config, pool, trial, /*probe_first=*/true);
       r.candidates_tried = trial.candidates_tried;
       r.time_ms = trial.time_ms;
       r.refused = trial.refused;
@@ -571,6 +576,7 @@ struct Localizer::State {
         viewpoint, features, pool, prepared);
     scan_viewpoint = viewpoint;
     free_space_ready = false;
+    subsample_probe_source(probe_points);
   }
 };
 
@@ -615,6 +621,7 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
                        "section table");
   }
   state_->batch.reserve(static_cast<std::size_t>(config_.batch_size));
+  state_->prepared.reserve(config_.reserve_scan_points);
 }
 
 Localizer::~Localizer() = default;
@@ -669,7 +676,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
         break;
       }
       if (s.expired(r)) break;
-      if (s.verify(candidate, config_, pool, r)) {
+      if (s.verify(candidate, config_, pool, r, config_.probe_first)) {
         if (s.has_rival(candidate, config_, pool, r)) {
           r.success = false;  // no pose rather than one of two (or than an unchecked one)
           r.status =
@@ -705,10 +712,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
       r.success || (!keypoint_poor && !config_.search_every_scan)
           ? 0
           : std::min(s.tried.size(), static_cast<std::size_t>(dense.search_places));  // >= 0
-  if (searches > 0) {
-    s.subsample_probe_source(static_cast<std::size_t>(dense.probe_points));
-    s.level_for_search();
-  }
+  if (searches > 0) s.level_for_search();
   const Acceptance search_gate =
       keypoint_poor ? fallback_gate(config_) : Acceptance{s.search_accept_residual_m2, false};
   for (std::size_t i = 0; i < searches && !r.success && !s.expired(r); ++i) {
@@ -744,7 +748,7 @@ bool Localizer::verify_candidates(std::span<const PlaceScore> candidates,
     }
   }
   for (const PlaceScore& candidate : candidates) {
-    if (state_->verify(candidate, config_, pool, r)) return true;
+    if (state_->verify(candidate, config_, pool, r, config_.probe_first)) return true;
   }
   return false;
 }

@@ -129,6 +129,16 @@ struct LocalizerConfig {
   // pose accepted so far, if any, else status kBudgetExhausted; never a pose that failed a
   // gate. A scan whose uniqueness check is cut short gives no pose either.
   double time_budget_ms = 0.0;
+  // Working memory sized and paged in at construction for scans of up to this many points, so
+  // the first scan costs what the others cost (growing it during the first scan added ~400 ms).
+  // A VLP-16 scan of two mount rotations has 570-620 k points on the simulated site; a larger
+  // scan grows it. 0 = grown by the first scans.
+  std::size_t reserve_scan_points = 700'000;
+  // Cheap rejection first: each verification's ICP starts with the probe (DenseFallbackConfig::
+  // probe, on at most probe_points scan voxels, from the grouping's transform), and a candidate
+  // whose probe ends above the probe gate gets no full ICP. Most candidates fail; a probe costs
+  // a tenth of a full ICP. false = the full ICP for every grouped candidate.
+  bool probe_first = true;
 };
 
 enum class LocalizeStatus : uint8_t {

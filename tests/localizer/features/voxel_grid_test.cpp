@@ -371,5 +371,25 @@ TEST(Voxelize, ScratchOverloadDoesNotAllocateOnRepeat) {
   expect_same(out, reference_voxelize(in, 0.4f), 1e-5f);
 }
 
+// A reserved scratch makes the first call as allocation-free as a repeat, for any cloud up to
+// the reserved size, and changes no output bit.
+TEST(Voxelize, ReservedScratchDoesNotAllocateOnTheFirstCall) {
+  const Cloud in = random_cloud(20000, 0.0f, 6);
+  VoxelGridScratch reserved;
+  reserved.reserve(in.size());
+  Cloud out;
+  out.reserve(in.size());
+  const uint64_t before = g_allocations.load();
+  voxelize(in, {}, out, reserved);
+  EXPECT_EQ(g_allocations.load() - before, 0u);
+  Cloud grown;
+  voxelize(in, {}, grown);
+  ASSERT_EQ(out.size(), grown.size());
+  EXPECT_EQ(out.x, grown.x);
+  EXPECT_EQ(out.y, grown.y);
+  EXPECT_EQ(out.z, grown.z);
+  EXPECT_EQ(out.intensity, grown.intensity);
+}
+
 }  // namespace
 }  // namespace ishot::localizer

@@ -317,6 +317,34 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
   }
 }
 
+// The probe before each verification's ICP: the wrong place the voter sends first is refused by
+// the probe, without a full ICP, and the accepted pose is the same bit for bit as without it
+// (the full ICP starts from the grouping's transform either way).
+TEST_F(KittiLocalize, ProbeFirstRefusesTheWrongPlaceCheaplyAndKeepsThePoseBits) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  WrongFirstVoter voter(keypoints_per_place(db_->view()), 2);
+  LocalizerConfig full_icp;
+  full_icp.probe_first = false;
+  Localizer probing(db_->view(), f.features, f.intensity, LocalizerConfig{}, voter, pool_->size());
+  Localizer plain(db_->view(), f.features, f.intensity, full_icp, voter, pool_->size());
+  const LocalizeResult p = probing.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  const LocalizeResult q = plain.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  ASSERT_TRUE(p.success) << to_string(p.status);
+  ASSERT_TRUE(q.success) << to_string(q.status);
+  EXPECT_EQ(p.place_id, 94u);
+  EXPECT_EQ(q.place_id, 94u);
+  EXPECT_EQ(p.candidates_tried, q.candidates_tried);
+  // 198 first, then 94 accepted, then one rival (always probed first): the wrong place's full
+  // ICP is the one saved.
+  EXPECT_EQ(p.refused.probe, 2);
+  EXPECT_EQ(p.refused.icp, 0);
+  EXPECT_EQ(q.refused.probe, 1);
+  EXPECT_EQ(q.refused.icp, 1);
+  EXPECT_EQ(
+      std::memcmp(p.T_map_base.matrix().data(), q.T_map_base.matrix().data(), sizeof(double) * 16),
+      0);
+}
+
 // A scan with 6 keypoints (ISS-BR non-max suppression over 12 m instead of 0.8) cannot give the
 // 8 consistent correspondences a cluster needs, in any place. The dense fallback verifies the
 // same places again with SHOT at one scan voxel per metre and finds the pose; without it the scan
