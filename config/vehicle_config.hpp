@@ -80,7 +80,8 @@ struct LocalizeKnobs {
   bool search_every_scan = true;           // the correlative search for every scan that fails
   double search_fit_ratio = 5.0;     // search gate <= this x the map's fit level (0 = fixed gate)
   double search_residual_m2 = 0.03;  // the fixed search gate [m^2]
-  double time_budget_ms = 0.0;       // one scan's localization, at most [ms] (0 = unbounded)
+  // One scan's localization at most [ms] (0 = unbounded): the vehicle's and the CLI's default.
+  double time_budget_ms = 1000.0;
 };
 
 struct VehicleConfig {

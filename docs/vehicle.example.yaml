@@ -77,7 +77,7 @@ localize:
   search_fit_ratio: 5.0  # the search's ICP residual gate, at most this x the map's fit level
                          # (>= 0; 0 = search_residual_m2 alone)
   search_residual_m2: 0.03  # m^2: the search's ICP residual gate (> 0)
-  time_budget_ms: 0      # ms: one scan's localization at most; on expiry the pose accepted so
+  time_budget_ms: 1000   # ms: one scan's localization at most; on expiry the pose accepted so
                          # far, else "budget exhausted" (>= 0; 0 = unbounded)
 
 warmup_scans: 1          # scans that warm the pipeline up (first-time allocations) before

@@ -131,7 +131,8 @@ void add_localize_command(CLI::App& app) {
       "Global localization of one static scan (paper Sec. IV): ISS-BR keypoints in random "
       "batches of 16, ISHOT 2-NN votes into the place posterior until a place passes xi = 15 %, "
       "then that place is verified: SHOT correspondences, geometric consistency grouping and "
-      "point-to-plane ICP (accepted below eps_ICP); a place that fails is ruled out and voting "
+      "point-to-plane ICP (accepted below eps_ICP), after a 12-step probe ICP on 1000 scan "
+      "voxels has not ruled it out; a place that fails is ruled out and voting "
       "goes on; without a decision after every keypoint, the places by vote score; at most 120 "
       "verifications. A scan with fewer than 60 keypoints that fails them all has the same "
       "places verified again with SHOT at one voxel per metre, ICP accepted only below 0.005 m^2 "
@@ -145,8 +146,9 @@ void add_localize_command(CLI::App& app) {
       "accepted pose must be free-space consistent: at most 8 % of the place's points in view may "
       "lie where the scan saw through (\"free_space_violation\"). Every refusal is counted at the "
       "gate that stopped it (\"refused\": no_start, probe, icp, residual, degenerate, "
-      "free_space; printed for a scan that is not localized). With --time-budget-ms, a scan "
-      "whose budget ran out says \"budget_exhausted\": true. Exit code 0 localized, 1 not, 2 "
+      "free_space; printed for a scan that is not localized). A scan whose time budget "
+      "(--time-budget-ms, 1000 ms by default) ran out before a pose was accepted says "
+      "\"budget_exhausted\": true. Exit code 0 localized, 1 not, 2 "
       "bad input");
   cmd->add_option("--db", o->db, "Place database (ishot build-map)")->required();
   cmd->add_option("--model", o->model,

@@ -1,5 +1,6 @@
 // ishot run / ishot replay: the on-vehicle runtime (runtime/, docs/runtime.md) on the sensor's
 // UDP ports or on a recording. This file only wires the config, the map and the outputs.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -34,6 +35,7 @@ struct Options {
   std::string db, model, intensity, mount;
   std::string pose_file;
   bool quiet_health = false;
+  std::optional<double> time_budget_ms;
 };
 
 // Exit codes: 0 ran and stopped cleanly (end of the recording, SIGINT or SIGTERM); 1 a stage
@@ -53,6 +55,7 @@ config::VehicleConfig load_config(const Options& o) {
   if (!o.mount.empty()) c.map.mount = o.mount;
   if (!o.pose_file.empty()) c.outputs.pose_file = o.pose_file;
   if (o.quiet_health) c.outputs.health_period_s = 0.0;
+  if (o.time_budget_ms) c.localize.time_budget_ms = *o.time_budget_ms;
   if (c.map.mount.empty() && !o.recording.empty()) {  // as `ishot localize`: beside the scan
     const fs::path own = fs::path(o.recording).replace_extension(".mount.yaml");
     c.map.mount =
@@ -145,6 +148,11 @@ void add_common(CLI::App& cmd, Options& o) {
                  "Also write poses to this .csv or .tum file (overrides outputs.pose_file)");
   cmd.add_flag("--no-health", o.quiet_health,
                "No periodic health line (only the one at exit; overrides outputs.health_period_s)");
+  cmd.add_option("--time-budget-ms", o.time_budget_ms,
+                 "Wall-clock budget of one scan's localization [ms], 0 = unbounded (overrides "
+                 "localize.time_budget_ms, default " +
+                     std::to_string(std::lround(config::LocalizeKnobs{}.time_budget_ms)) + ")")
+      ->check(CLI::Range(0.0, 1e7));
 }
 
 void wire(CLI::App* cmd, const std::shared_ptr<Options>& o, bool live) {

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "config/intensity_lut_yaml.hpp"
+#include "config/vehicle_config.hpp"
 #include "localizer/localize/model_voter.hpp"
 #include "localizer/voting/voting_model_yaml.hpp"
 #include "tools/map_inputs.hpp"
@@ -27,6 +28,12 @@ LocalizeSetup::LocalizeSetup(const std::filesystem::path& db_path, const std::st
   }
   localizer = std::make_unique<localizer::Localizer>(db.view(), features.features,
                                                      features.intensity, config, *voter, workers);
+}
+
+localizer::LocalizerConfig cli_localizer_config() {
+  localizer::LocalizerConfig c;
+  c.time_budget_ms = config::LocalizeKnobs{}.time_budget_ms;
+  return c;
 }
 
 void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
@@ -63,7 +70,7 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
   cmd.add_option("--time-budget-ms", o.config.time_budget_ms,
                  "Wall-clock budget of one scan's localization [ms]: on expiry the pose accepted "
                  "so far, else status \"budget exhausted\" (never a pose that failed a gate); "
-                 "0 = unbounded")
+                 "0 = unbounded (as for reproducible poses)")
       ->check(CLI::Range(0.0, 1e7))
       ->capture_default_str();
   cmd.add_option("--competitors", o.config.uniqueness.competitors,

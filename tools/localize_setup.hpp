@@ -32,10 +32,14 @@ struct LocalizeSetup {
   std::unique_ptr<localizer::Localizer> localizer;
 };
 
+[[nodiscard]] localizer::LocalizerConfig cli_localizer_config();
+
 // The localizer knobs that `localize` and `eval-localization` share, and their options
 // (--xi, --max-candidates, with range checks and the defaults shown in --help).
 struct LocalizeOptions {
-  localizer::LocalizerConfig config;  // the verification knobs below write into it
+  // The verification knobs below write into it; its time budget starts at the vehicle's
+  // default (config::LocalizeKnobs), the library's is unbounded.
+  localizer::LocalizerConfig config = cli_localizer_config();
   double xi = localizer::VoterConfig{}.xi;
 };
 void add_localize_options(CLI::App& cmd, LocalizeOptions& o);

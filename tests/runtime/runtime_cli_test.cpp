@@ -159,7 +159,7 @@ TEST_F(RuntimeCli, ReplaySendsThePoseDatagramAndWritesTheCsv) {
       << ", model: " << map_.model.string() << ", intensity: " << map_.intensity.string()
       << ", mount: " << mount(kScans[2]).string()
       << "}\noutputs: {udp: \"127.0.0.1:" << receiver.port()
-      << "\", pose_file: poses.csv, health_period_s: 0}\n";
+      << "\", pose_file: poses.csv, health_period_s: 0}\nlocalize: {time_budget_ms: 0}\n";
   const CommandResult r = run_ishot("replay " + scan(kScans[2]).string() + " --config " +
                                     (dir / "vehicle.yaml").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
@@ -243,7 +243,8 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
       << "format: ishot-vehicle\nversion: 1\nmap: {db: " << map_.db.string()
       << ", model: " << map_.model.string() << ", intensity: " << map_.intensity.string()
       << ", mount: " << mount(kScans[0]).string() << "}\nsensor: {bind_address: 127.0.0.1, "
-      << "lidar_port: " << lidar << ", encoder_port: " << encoder << "}\n";
+      << "lidar_port: " << lidar << ", encoder_port: " << encoder
+      << "}\nlocalize: {time_budget_ms: 0}\n";  // as map_args(): the poses are compared
   const pid_t run = spawn_ishot("run --config " + (dir / "vehicle.yaml").string(), dir / "run.out",
                                 dir / "run.err");
   ASSERT_GT(run, 0);

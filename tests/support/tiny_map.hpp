@@ -22,9 +22,11 @@ struct TinyMap {
   std::string log;  // the commands' output when making it failed
   [[nodiscard]] bool ok() const { return !db.empty(); }
   // --db --model --intensity for localize / replay.
+  // Unbounded time: the tests compare poses bit for bit, and a sanitizer build spends several
+  // times the CLI's default budget.
   [[nodiscard]] std::string map_args() const {
     return "--db " + db.string() + " --model " + model.string() + " --intensity " +
-           intensity.string();
+           intensity.string() + " --time-budget-ms 0";
   }
 };
 

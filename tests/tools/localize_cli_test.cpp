@@ -98,7 +98,7 @@ class LocalizeCli : public ::testing::Test {
   static std::string common() {
     return "--db " + (*dir_ / "map.ishotdb").string() + " --model " +
            (*dir_ / "model.yaml").string() + " --intensity " + (*dir_ / "intensity.yaml").string() +
-           " --threads 2";
+           " --threads 2 --time-budget-ms 0";  // unbounded: sanitizer builds are slow
   }
   static fs::path* dir_;
   static std::string* log_;

@@ -76,7 +76,8 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
       "eval-localization --db " + (dir / "map.ishotdb").string() + " --query-clouds " +
       (balm / "scans").string() + " --query-poses " + (balm / "poses.txt").string() +
       " --query-frame-ids " + (balm / "frame_ids.txt").string() + " --query-only 111-175" +
-      " --cloud-format pcd --query-name balm --out " + (dir / "results").string());
+      " --cloud-format pcd --query-name balm --time-budget-ms 0 --out " +
+      (dir / "results").string());  // unbounded: the answers are under test, not the clock
   ASSERT_EQ(eval.exit_code, 0) << eval.out;
   const std::vector<Row> rows = read_scans_csv(dir / "results" / "scans.csv");
   ASSERT_EQ(rows.size(), 33u);
@@ -109,7 +110,7 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
   // An off-route query (frame 145, 35 % coverage) without the search: not localized, and
   // `localize` says which gate refused each place it tried, one count per verification.
   const std::string query = " --cloud " + (balm / "scans" / "000145.pcd").string() +
-                            " --cloud-format pcd --no-search-every-scan --db " +
+                            " --cloud-format pcd --no-search-every-scan --time-budget-ms 0 --db " +
                             (dir / "map.ishotdb").string();
   const CommandResult text = run_ishot("localize" + query);
   EXPECT_EQ(text.exit_code, 1) << text.out;
