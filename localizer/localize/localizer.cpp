@@ -115,16 +115,17 @@ struct Acceptance {
   double probe_first_m2 = 0.0;
 };
 
-Acceptance fallback_gate(const LocalizerConfig& config) {
-  return {config.dense_fallback.accept_residual_m2, false};
-}
-
 // A probe's 12 sparse iterations end no lower than the full ICP from the same start would: a
 // probe gate under an acceptance gate drops poses that gate would take (BALM's off-route true
 // poses probe at 0.017-0.033 m^2, their full ICP ends at 0.014-0.018), so probes pass at the
 // looser of the two.
 double probe_gate(const LocalizerConfig& config, double accept_residual_m2) {
   return std::max(config.dense_fallback.probe_residual_m2, accept_residual_m2);
+}
+
+Acceptance fallback_gate(const LocalizerConfig& config) {
+  const double accept_m2 = config.dense_fallback.accept_residual_m2;
+  return {accept_m2, false, config.probe_first ? probe_gate(config, accept_m2) : 0.0};
 }
 
 struct Localizer::State {
@@ -176,11 +177,27 @@ struct Localizer::State {
   double search_accept_residual_m2;  // LocalizerConfig's, or relative to the map's fit level
   Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
   int64_t deadline_ns = 0;                                   // monotonic; 0 = no time budget
+  int64_t vote_end_ns = 0;  // LocalizerConfig::vote_budget_share of the budget; 0 = none
 
-  // The time budget ran out: noted in r, and every loop stops at its next step.
+  // Voting has had its share of the time budget: the places go to verification by vote score
+  // (after one batch at least).
+  [[nodiscard]] bool voting_over() const {
+    return vote_end_ns > 0 && platform::monotonic_ns() >= vote_end_ns;
+  }
+
+  int64_t last_check_ns = 0;    // the previous expired() call (or the end of prepare)
+  int64_t longest_step_ns = 0;  // the longest time between two of them in this scan
+
+  // The time budget is spent: noted in r, and every loop stops at its next step. Spent means
+  // that a step as long as the longest so far (a batch, a verification, a searched place)
+  // would end past the deadline, so a scan overruns its budget only by a step longer than all
+  // before it.
   bool expired(LocalizeResult& r) {
-    if (deadline_ns > 0 && !r.budget_exhausted && platform::monotonic_ns() >= deadline_ns) {
-      r.budget_exhausted = true;
+    if (deadline_ns > 0 && !r.budget_exhausted) {
+      const int64_t now = platform::monotonic_ns();
+      longest_step_ns = std::max(longest_step_ns, now - last_check_ns);
+      last_check_ns = now;
+      if (now + longest_step_ns >= deadline_ns) r.budget_exhausted = true;
     }
     return r.budget_exhausted;
   }
@@ -241,7 +258,9 @@ struct Localizer::State {
   // described; returns voter.decided().
   bool vote(std::size_t& next, std::size_t use, const LocalizerConfig& config,
             platform::WorkerPool& pool, LocalizeResult& r) {
-    while (next < use && !voter.decided() && !expired(r)) vote_batch(next, use, config, pool, r);
+    while (next < use && !voter.decided() && !expired(r) && !(r.batches > 0 && voting_over())) {
+      vote_batch(next, use, config, pool, r);
+    }
     return voter.decided();
   }
 
@@ -542,6 +561,52 @@ struct Localizer::State {
     }
   }
 
+  // A scan that failed its verifications: the dense fallback (a keypoint-poor scan) and the
+  // correlative search (that scan, or any with LocalizerConfig::search_every_scan) over the
+  // places it verified, in order, in two rounds: first the dense verification of the first
+  // DenseFallbackConfig::first_dense places and the search of the first first_searches, then
+  // both over the rest. The first round holds most of the poses these find, and the dense pass
+  // over 120 places alone takes about a second (docs/localization.md).
+  void fall_back(const LocalizerConfig& config, platform::WorkerPool& pool, LocalizeResult& r) {
+    const DenseFallbackConfig& dense = config.dense_fallback;
+    const bool keypoint_poor =
+        prepared.keypoints.size() < static_cast<std::size_t>(std::max(dense.below_keypoints, 0));
+    const std::size_t dense_places = keypoint_poor ? tried.size() : 0;
+    const std::size_t searches =
+        keypoint_poor || config.search_every_scan
+            ? std::min(tried.size(), static_cast<std::size_t>(dense.search_places))  // >= 0
+            : 0;
+    if (dense_places > 0 && !expired(r)) {
+      const int64_t t = platform::monotonic_ns();
+      describe_dense(dense.spacing_m, pool);
+      r.time_ms.verify += ms_since(t);
+    }
+    if (searches > 0) level_for_search();
+    const Acceptance search_gate =
+        keypoint_poor ? fallback_gate(config) : Acceptance{search_accept_residual_m2, false};
+    std::size_t densed = 0, searched = 0;
+    for (const bool first : {true, false}) {
+      const auto round_end = [first](std::size_t all, int first_round) {
+        return first ? std::min(all, static_cast<std::size_t>(std::max(first_round, 0))) : all;
+      };
+      for (const std::size_t end = round_end(dense_places, dense.first_dense);
+           densed < end && !expired(r); ++densed) {
+        if (verify_dense(tried[densed], config, pool, r)) {
+          r.dense_fallback = true;
+          return;
+        }
+      }
+      for (const std::size_t end = round_end(searches, dense.first_searches);
+           searched < end && !expired(r); ++searched) {
+        if (search_place(tried[searched], config, search_gate, pool, r)) {
+          r.searched = true;
+          r.dense_fallback = keypoint_poor;
+          return;
+        }
+      }
+    }
+  }
+
   // The scan levelled for the search (level_scan empty: it is level already).
   void level_for_search() {
     T_level_base = Eigen::Isometry3d::Identity();
@@ -592,6 +657,9 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
   if (!(config_.time_budget_ms >= 0.0) || !std::isfinite(config_.time_budget_ms)) {
     throw std::invalid_argument("LocalizerConfig.time_budget_ms must be finite and >= 0 [ms]");
   }
+  if (!(config_.vote_budget_share > 0.0 && config_.vote_budget_share <= 1.0)) {
+    throw std::invalid_argument("LocalizerConfig.vote_budget_share must be in (0, 1]");
+  }
   const DenseFallbackConfig& dense = config_.dense_fallback;
   if (!(dense.spacing_m > 0.0f) || !std::isfinite(dense.spacing_m)) {
     throw std::invalid_argument("LocalizerConfig.dense_fallback.spacing_m must be finite and > 0");
@@ -631,13 +699,19 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   State& s = *state_;
   LocalizeResult r;
   const int64_t t_start = platform::monotonic_ns();
-  s.deadline_ns = config_.time_budget_ms > 0.0
-                      ? t_start + static_cast<int64_t>(config_.time_budget_ms * 1e6)
-                      : 0;
+  s.deadline_ns = 0;
+  s.vote_end_ns = 0;
+  if (config_.time_budget_ms > 0.0) {
+    const double budget_ns = config_.time_budget_ms * 1e6;
+    s.deadline_ns = t_start + static_cast<int64_t>(budget_ns);
+    s.vote_end_ns = t_start + static_cast<int64_t>(config_.vote_budget_share * budget_ns);
+  }
   s.prepare(scan, intensity_calibrated, viewpoint, pool);
   s.scan_shot_ready = false;
   s.tried.clear();
   r.time_ms.prepare = ms_since(t_start);
+  s.last_check_ns = platform::monotonic_ns();
+  s.longest_step_ns = 0;
 
   // --- Voting on random batches (Sec. IV-E), verification in posterior order (Sec. IV-F).
   // Decided: the best place is verified; a failure rejects it in the voter (posterior 0, the
@@ -655,7 +729,9 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   while (r.candidates_tried < config_.max_candidates && !s.expired(r)) {
     // After a rejection at least one more batch: the renormalised posterior of the first batch
     // alone would send the whole verification budget to its runners-up.
-    if (r.candidates_tried > 0 && next < use) s.vote_batch(next, use, config_, pool, r);
+    if (r.candidates_tried > 0 && next < use && !s.voting_over()) {
+      s.vote_batch(next, use, config_, pool, r);
+    }
     const bool decided = s.vote(next, use, config_, pool, r);
     if (r.candidates_tried == 0) r.decided = decided;  // the first decision
     if (r.described == 0) {
@@ -688,39 +764,11 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
       }
       s.voter.reject(candidate.place);
     }
-    if (!decided || below_min) break;  // undecided = every keypoint used, score order tried
+    // Undecided = every keypoint used (or voting's share of the budget), score order tried.
+    if (!decided || below_min) break;
   }
   if (r.candidates_tried > 0) r.status = LocalizeStatus::kNotVerified;
-  const DenseFallbackConfig& dense = config_.dense_fallback;
-  if (n < static_cast<std::size_t>(std::max(dense.below_keypoints, 0)) && !s.tried.empty() &&
-      !s.expired(r)) {
-    const int64_t t = platform::monotonic_ns();
-    s.describe_dense(dense.spacing_m, pool);
-    r.time_ms.verify += ms_since(t);
-    for (const PlaceScore& candidate : s.tried) {
-      if (s.expired(r)) break;
-      if (s.verify_dense(candidate, config_, pool, r)) {
-        r.dense_fallback = true;
-        break;
-      }
-    }
-  }
-  // The correlative search: for a keypoint-poor scan under the fallback's gate; for any other
-  // scan that failed (LocalizerConfig::search_every_scan), under the search gate.
-  const bool keypoint_poor = n < static_cast<std::size_t>(std::max(dense.below_keypoints, 0));
-  const std::size_t searches =
-      r.success || (!keypoint_poor && !config_.search_every_scan)
-          ? 0
-          : std::min(s.tried.size(), static_cast<std::size_t>(dense.search_places));  // >= 0
-  if (searches > 0) s.level_for_search();
-  const Acceptance search_gate =
-      keypoint_poor ? fallback_gate(config_) : Acceptance{s.search_accept_residual_m2, false};
-  for (std::size_t i = 0; i < searches && !r.success && !s.expired(r); ++i) {
-    if (s.search_place(s.tried[i], config_, search_gate, pool, r)) {
-      r.searched = true;
-      r.dense_fallback = keypoint_poor;
-    }
-  }
+  if (!r.success) s.fall_back(config_, pool, r);
   if (!r.success && r.budget_exhausted) r.status = LocalizeStatus::kBudgetExhausted;
   r.time_ms.total = ms_since(t_start);
   return r;

@@ -63,6 +63,12 @@ struct DenseFallbackConfig {
   IcpConfig probe{.max_iterations = 12};  // only the pose and residual of a probe are used
   int probe_points = 1000;                // every k-th scan voxel, at most this many
   double probe_residual_m2 = 0.015;       // probes above this (or the gate) are dropped
+  // The fallback's first round (Localizer: the dense verification of the first first_dense
+  // places tried, the search of the first first_searches), before both go over the rest. On the
+  // development seeds the dense fallback found its pose at place 1-22 in 7 of 8 scans, the
+  // search at place 0-6 in 6 of 9 (of 120).
+  int first_dense = 20;
+  int first_searches = 8;
 };
 
 // The uniqueness of a pose the verification accepted: the voter's next `competitors` best
@@ -124,11 +130,16 @@ struct LocalizerConfig {
   // gate always.
   double search_accept_fit_ratio = 5.0;
   // Wall-clock budget of one localize() [ms], 0 = unbounded. Checked before every voting batch,
-  // verification, rival, dense-fallback place, searched place and search pose, so a scan
-  // overruns it by at most one of those steps (an ICP: ~20-50 ms). On expiry the result is the
+  // verification, rival, dense-fallback place, searched place and search pose; a step is not
+  // begun when one as long as the longest of the scan so far would end past the deadline, so
+  // only a step longer than all before it overruns (by its excess). On expiry the result is the
   // pose accepted so far, if any, else status kBudgetExhausted; never a pose that failed a
   // gate. A scan whose uniqueness check is cut short gives no pose either.
   double time_budget_ms = 0.0;
+  // With a time budget, voting ends at this share of it, decided or not, and the places are
+  // verified by vote score as when every keypoint is used: an undecided scan with 400
+  // keypoints spends ~1 s matching them alone, and would leave nothing for verification.
+  double vote_budget_share = 0.5;
   // Working memory sized and paged in at construction for scans of up to this many points, so
   // the first scan costs what the others cost (growing it during the first scan added ~400 ms).
   // A VLP-16 scan of two mount rotations has 570-620 k points on the simulated site; a larger

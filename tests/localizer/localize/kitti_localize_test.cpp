@@ -452,6 +452,21 @@ TEST_F(KittiLocalize, TimeBudgetBoundsTheWorkAndAnAmpleOneChangesNothing) {
               0)
         << frame;
   }
+
+  // Voting's share of the budget: a voter that never decides stops after one batch when that
+  // share is spent, and the places go to verification by vote score.
+  LocalizerConfig voting_cut;
+  voting_cut.time_budget_ms = 1e6;
+  voting_cut.vote_budget_share = 1e-12;
+  Localizer cut(db_->view(), f.features, f.intensity, voting_cut, voter, pool_->size());
+  const LocalizeResult c = cut.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  EXPECT_EQ(c.batches, 1);
+  EXPECT_EQ(c.described, 16);  // one batch of the default size, of 243 keypoints
+  EXPECT_GT(c.keypoints, 100);
+  EXPECT_FALSE(c.budget_exhausted);
+  ASSERT_TRUE(c.success) << to_string(c.status);  // 16 votes rank the true place first here
+  EXPECT_EQ(c.place_id, 94u);
+
   LocalizerConfig negative;
   negative.time_budget_ms = -1.0;
   EXPECT_THROW(Localizer(db_->view(), f.features, f.intensity, negative, voter, pool_->size()),
