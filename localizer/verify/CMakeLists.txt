@@ -5,4 +5,4 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 file(GLOB VERIFY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 ishot_library(localizer_verify
   SOURCES ${VERIFY_SOURCES}
-  DEPS ishot::localizer_features ishot::platform Eigen3::Eigen)
+  DEPS ishot::localizer_features ishot::localizer_match ishot::platform Eigen3::Eigen)

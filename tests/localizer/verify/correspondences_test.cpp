@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <stdexcept>
 #include <utility>
@@ -88,6 +91,69 @@ TEST(Correspondences, KNearestEqualPlainReference) {
       EXPECT_NE(c.query, 3u);
       EXPECT_NE(c.target, 0u);
       EXPECT_NE(c.target, 17u);
+    }
+  }
+}
+
+// The plain loop the fast path must equal bit for bit: every ok pair's float distance as the
+// library defines it, stable-sorted (equal distances keep the lower target row).
+std::vector<Correspondence> plain_float(const DescriptorBlock& source,
+                                        const DescriptorBlock& target, int k, float max_nndr) {
+  std::vector<Correspondence> out;
+  const auto dims = static_cast<Eigen::Index>(source.dims());
+  for (std::size_t q = 0; q < source.rows(); ++q) {
+    if (source.status(q) != FeatureStatus::kOk) continue;
+    const Eigen::Map<const Eigen::VectorXf> a(source.row(q).data(), dims);
+    std::vector<std::pair<float, uint32_t>> all;
+    for (std::size_t t = 0; t < target.rows(); ++t) {
+      if (target.status(t) != FeatureStatus::kOk) continue;
+      const Eigen::Map<const Eigen::VectorXf> b(target.row(t).data(), dims);
+      all.emplace_back((a - b).squaredNorm(), static_cast<uint32_t>(t));
+    }
+    std::stable_sort(all.begin(), all.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    if (all.empty()) continue;
+    if (max_nndr < 1.0f) {
+      const float d1 = std::sqrt(all[0].first);
+      const float d2 = all.size() > 1 ? std::sqrt(all[1].first) : 0.0f;
+      if ((d2 > 0.0f ? d1 / d2 : 1.0f) > max_nndr) continue;
+    }
+    for (std::size_t i = 0; i < std::min<std::size_t>(k, all.size()); ++i) {
+      out.push_back({static_cast<uint32_t>(q), all[i].second, std::sqrt(all[i].first)});
+    }
+  }
+  return out;
+}
+
+// Near ties decide which targets are kept: copies of rows, rows one float step apart and rows
+// at the same distance. The ranking by dot products must still give the plain loop's answer.
+TEST(Correspondences, NearTiesEqualThePlainFloatLoopBitForBit) {
+  Pools pools;
+  DescriptorBlock source = random_block(37, kShotDims, 11);
+  DescriptorBlock target = random_block(90, kShotDims, 12);
+  for (std::size_t t = 0; t < 30; ++t) {  // 30 copies and 30 one-ulp neighbours of rows 60..89
+    const auto from = target.row(60 + t);
+    std::copy(from.begin(), from.end(), target.row(t).begin());
+    std::copy(from.begin(), from.end(), target.row(30 + t).begin());
+    float& v = target.row(30 + t)[t % kShotDims];
+    v = std::nextafter(v, 2.0f);
+  }
+  for (std::size_t q = 0; q < 10; ++q) {  // queries that equal a target row
+    const auto from = target.row(q * 7);
+    std::copy(from.begin(), from.end(), source.row(q).begin());
+  }
+  target.status(61) = FeatureStatus::kNoNormal;
+  for (const float nndr : {1.0f, 0.9f}) {
+    for (int k = 1; k <= 8; ++k) {
+      std::vector<Correspondence> got;
+      find_correspondences(source, target, {.neighbors = k, .max_nndr = nndr}, pools.two, got);
+      const std::vector<Correspondence> want = plain_float(source, target, k, nndr);
+      ASSERT_EQ(got.size(), want.size()) << k << " " << nndr;
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        EXPECT_EQ(got[i].query, want[i].query) << i;
+        EXPECT_EQ(got[i].target, want[i].target) << i << " k " << k;
+        EXPECT_EQ(got[i].descriptor_dist, want[i].descriptor_dist) << i;
+      }
     }
   }
 }
