@@ -5,7 +5,7 @@
 // localizer/match), optionally only when the NNDR tau = d1/d2 (eq. 4) passes a threshold.
 // Exact: the distance is the float norm of the difference; with AVX2 the rows are first ranked
 // by dot products (localizer/match/dot_products.hpp) and only those within the error bound of
-// the k-th get it, which gives the same rows and distances bit for bit, ~4x faster.
+// the k-th get it, which gives the same rows and distances bit for bit.
 // Thread-safety: inputs are read-only; one call per output vector, one call at a time per
 // calling thread (its scratch). Allocation: `out` and the calling thread's scratch grow only.
 #include <cstdint>
