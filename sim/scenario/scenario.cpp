@@ -344,7 +344,9 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
       Scan s;
       s.set = name;
       s.index = i;
-      const uint64_t key = hash_key(tag, static_cast<uint64_t>(i));
+      // The seed in every draw of the scan (heading, pole height, occluders), not only in its
+      // position: without it every seed repeated the same headings and layouts.
+      const uint64_t key = hash_key(c.seed, tag, static_cast<uint64_t>(i));
       const bool occluded = std::string(name) == "occlusion";
       const Vector2d p = sampler.spot(set, key, occluded);
       s.yaw_rad = uniform(hash_key(key, 0xA0), -kPi, kPi);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -200,6 +201,16 @@ TEST(Scenario, SameSeedSameBytesWhateverTheThreadCountAndOtherSeedsDiffer) {
   EXPECT_GE(compared, 12u);
   EXPECT_NE(read_all(root / "a/map/drive.pcap"), read_all(root / "c/map/drive.pcap"));
   EXPECT_NE(read_all(root / "a/truth/intensity.yaml"), read_all(root / "c/truth/intensity.yaml"));
+  // Each scan's own draws follow the seed too: the occlusion scan faces another way.
+  const auto yaw_deg = [](const Eigen::Isometry3d& T) {
+    return std::atan2(T.linear()(1, 0), T.linear()(0, 0)) * 180.0 / 3.141592653589793;
+  };
+  const auto a = read_ground_truth(root / "a/test/occlusion/ground_truth.csv");
+  const auto c = read_ground_truth(root / "c/test/occlusion/ground_truth.csv");
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(c.size(), 1u);
+  const double turn = std::abs(std::remainder(yaw_deg(a[0]) - yaw_deg(c[0]), 360.0));
+  EXPECT_GT(turn, 1.0) << yaw_deg(a[0]) << " vs " << yaw_deg(c[0]);
 }
 
 TEST(Scenario, OcclusionScansHaveCloseOccludersTheMapLacks) {
