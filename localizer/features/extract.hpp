@@ -85,10 +85,11 @@ struct PreparedCloud {
 
   PreparedCloud() = default;
   PreparedCloud(const PreparedCloud&) = delete;
+  PreparedCloud& operator=(const PreparedCloud&) = delete;
+
   // Working memory for input clouds of up to `points` points, allocated and paged in now
   // (VoxelGridScratch::reserve): the first prepare_cloud then costs what later ones cost.
   void reserve(std::size_t points);
-  PreparedCloud& operator=(const PreparedCloud&) = delete;
 };
 
 // `in.intensity` is the raw intensity; `intensity_calibrated` (parallel to `in`, or empty) the
