@@ -435,7 +435,9 @@ void run(const Options& o) {
     }
     j += ", \"overall\": " + summary_json(of(name, nullptr)) + "}";
   }
-  j += "}}\n";
+  // The budget the times and successes were measured under (0 = unbounded): with a budget they
+  // depend on the machine.
+  j += "}, \"time_budget_ms\": " + number(o.localize.config.time_budget_ms) + "}\n";
   {
     std::ofstream out(out_dir / "results.json");
     out << j;
@@ -559,7 +561,7 @@ void add_eval_localization_command(CLI::App& app) {
                 "Print {\"pipelines\": {\"ishot-voting\": {SET: {success_rate, mean_s, median_s, "
                 "p90_s, p99_s, max_s, budget_exhausted, median_translation_error_m, "
                 "median_rotation_error_deg, wrong_poses, scans, coverage: {\">=90%\": {scans, "
-                "success_rate, wrong_poses}, ...}}, ..., overall}}}");
+                "success_rate, wrong_poses}, ...}}, ..., overall}}, time_budget_ms}");
   cmd->callback([o] {
     try {
       run(*o);

@@ -167,7 +167,7 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
   std::printf("%s", json.c_str());
   for (const char* key :
        {"\"pole\": {", "\"occlusion\": {", "\"overall\": {", "success_rate", "mean_s", "median_s",
-        "median_translation_error_m", "median_rotation_error_deg"}) {
+        "median_translation_error_m", "median_rotation_error_deg", "\"time_budget_ms\": 0}"}) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
   }
   // Measured on tiny seed 3: all three localized (median 1.6 cm); before the localizer's looser
