@@ -32,6 +32,7 @@ struct LocalizeSetup {
   std::unique_ptr<localizer::Localizer> localizer;
 };
 
+// The library's LocalizerConfig with the CLI's one difference: the vehicle's time budget.
 [[nodiscard]] localizer::LocalizerConfig cli_localizer_config();
 
 // The localizer knobs that `localize` and `eval-localization` share, and their options

@@ -147,8 +147,9 @@ struct LocalizerConfig {
   std::size_t reserve_scan_points = 700'000;
   // Cheap rejection first: each verification's ICP starts with the probe (DenseFallbackConfig::
   // probe, on at most probe_points scan voxels, from the grouping's transform), and a candidate
-  // whose probe ends above the probe gate gets no full ICP. Most candidates fail; a probe costs
-  // a tenth of a full ICP. false = the full ICP for every grouped candidate.
+  // whose probe ends above the probe gate gets no full ICP. Most candidates fail; a probe matches
+  // 12 x 1,000 points where the full ICP matches 30 x 6,000 and then every scan voxel. false =
+  // the full ICP for every grouped candidate.
   bool probe_first = true;
 };
 
