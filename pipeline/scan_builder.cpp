@@ -102,6 +102,7 @@ void ScanBuilder::on_event(const PacketEvent& e, const PacketPoints& points) noe
 
 AssemblyReport ScanBuilder::finish() {
   if (sink_ != nullptr) {
+    draining_ = true;
     while (pending_ > 0) place_front();
     if (started_) end_scan(ScanEnd::kIncomplete);
     return {};
@@ -177,7 +178,11 @@ void ScanBuilder::place_point(const driver::PointCloud& cloud, std::size_t i) no
   }
   const auto theta = track_.angle_at(t);
   if (!theta) {
-    if (started_) {
+    if (draining_ && t > track_.newest_ns()) {
+      // The stream ended before the encoder sample that would bracket this point: the scan in
+      // progress is cut short (incomplete), not broken by a gap.
+      ++report_.outside_window;
+    } else if (started_) {
       ++report_.dropped_no_angle;
       if (continuous) end_scan(ScanEnd::kBroken);  // a scan does not cross an encoder gap
     } else if (scan_mode) {

@@ -112,6 +112,7 @@ class ScanBuilder {
   std::size_t pending_ = 0;
   bool started_ = false;
   bool finished_ = false;
+  bool draining_ = false;  // continuous: finish() places what is pending, the stream has ended
   double theta_start_ = 0.0;
   double theta_last_ = 0.0;
   ScanIssue* stopped_issue_ = nullptr;
