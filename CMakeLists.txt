@@ -20,6 +20,7 @@ set(ISHOT_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of the shared real data (real/, real-scans/); tests skip when absent")
 
 include(cmake/IshotTarget.cmake)
+include(cmake/IshotVersion.cmake)
 
 find_package(Threads REQUIRED)
 find_package(Boost 1.74 REQUIRED)
@@ -27,6 +28,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
+# The k-d tree of localizer/features when present (found here: the package config needs it too).
+find_package(nanoflann QUIET)
 
 # PCL is a reference only (tests/pcl cross-checks and bench/bench_features_pcl), never a product
 # dependency: no library links it, and its include/link flags stay on those targets.
@@ -78,6 +81,7 @@ add_subdirectory(localizer)
 add_subdirectory(pipeline)
 add_subdirectory(runtime)
 add_subdirectory(tools)
+include(cmake/IshotPackage.cmake)
 
 if(ISHOT_BUILD_TESTS)
   enable_testing()

@@ -67,3 +67,11 @@ if(PCL_FOUND AND ISHOT_PCL_CHECKS)
       PROPERTIES ENVIRONMENT "ISHOT_BINARY_DIR=${PROJECT_BINARY_DIR}")
   endforeach()
 endif()
+
+# The CMake package from a clean install prefix. Not in the sanitizer or fuzz builds: their
+# libraries need the sanitizer runtime, which a consumer does not link.
+if(NOT ISHOT_SANITIZE AND NOT ISHOT_TSAN AND NOT ISHOT_FUZZ)
+  add_test(NAME Package.ConsumerBuildsAgainstACleanInstall
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/check.sh ${PROJECT_BINARY_DIR}
+                   ${PROJECT_BINARY_DIR}/package-check)
+endif()

@@ -2,13 +2,15 @@
 
 #include <exception>
 #include <iostream>
+#include <string>
 
+#include "ishot/version.hpp"
 #include "tools/commands.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"ishot: LiDAR global localization for ground vehicles (VLP-16 on a spinning mount)"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "ishot 0.1.0");
+  app.set_version_flag("--version", std::string("ishot ") + ishot::version());
   ishot::tools::add_info_command(app);
   ishot::tools::add_decode_command(app);
   ishot::tools::add_record_command(app);
