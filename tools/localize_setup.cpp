@@ -67,6 +67,12 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
                  "less than this (share of full constraint, 0..1/3; 0 = no test)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd.add_option("--max-slack", o.config.max_slack,
+                 "Acceptance: refuse a pose whose ICP residual, in units of the map's fit level, "
+                 "over its weakest constraint exceeds this (a loose fit held weakly; maps "
+                 "without a fit level: no test; 0 = no test)")
+      ->check(CLI::Range(0.0, 1e9))
+      ->capture_default_str();
   cmd.add_option("--time-budget-ms", o.config.time_budget_ms,
                  "Wall-clock budget of one scan's localization [ms]: on expiry the pose accepted "
                  "so far, else status \"budget exhausted\" (never a pose that failed a gate); "

@@ -129,7 +129,7 @@ Acceptance fallback_gate(const LocalizerConfig& config) {
 }
 
 struct Localizer::State {
-  const PlaceDbView& db;
+  const PlaceDbView db;  // a copy of the spans: the caller's view may be a temporary
   FeatureConfig features;
   IntensityChannel intensity;
   PlaceVoter& voter;
@@ -174,6 +174,8 @@ struct Localizer::State {
   bool free_space_ready = false;
   double max_free_space_violation;
   double min_weakest_constraint;
+  // LocalizerConfig::max_slack times the map's fit level [m^2]; 0 = not tested.
+  double max_residual_per_constraint_m2;
   double search_accept_residual_m2;  // LocalizerConfig's, or relative to the map's fit level
   Eigen::Vector3f scan_viewpoint = Eigen::Vector3f::Zero();  // of the prepared scan
   int64_t deadline_ns = 0;                                   // monotonic; 0 = no time budget
@@ -218,6 +220,7 @@ struct Localizer::State {
         free_space(c.free_space),
         max_free_space_violation(c.max_free_space_violation),
         min_weakest_constraint(c.min_weakest_constraint),
+        max_residual_per_constraint_m2(slack_gate(d, c)),
         search_accept_residual_m2(search_gate(d, c)) {}
 
   // The fixed search_accept_residual_m2, tightened to search_accept_fit_ratio times the map's
@@ -229,6 +232,14 @@ struct Localizer::State {
       }
     }
     return c.search_accept_residual_m2;
+  }
+
+  // LocalizerConfig::max_slack in m^2 of residual per unit of weakest constraint: times the
+  // map's stored fit level (0 without one, or with a max_slack of 0: no test).
+  static double slack_gate(const PlaceDbView& d, const LocalizerConfig& c) {
+    if (c.max_slack <= 0.0) return 0.0;
+    const std::optional<double> level = stored_fit_residual_m2(d);
+    return level && *level > 0.0 ? c.max_slack * *level : 0.0;
   }
 
   // ISHOT(-C) of prepared.keypoints[order[begin..end)] into batch_block.
@@ -427,7 +438,9 @@ struct Localizer::State {
       ++r.refused.residual;
       return false;
     }
-    if (icp_result.weakest_constraint < min_weakest_constraint) {
+    if (icp_result.weakest_constraint < min_weakest_constraint ||
+        (max_residual_per_constraint_m2 > 0.0 &&
+         icp_result.residual_m2 > max_residual_per_constraint_m2 * icp_result.weakest_constraint)) {
       ++r.refused.degenerate;
       return false;
     }

@@ -112,6 +112,17 @@ struct LocalizerConfig {
   // weakest_constraint below this: a corridor, a pole beside one wall) is refused: ICP slides
   // along it, and a look-alike stretch fits as well as the true one.
   double min_weakest_constraint = 0.003;
+  // A pose that fits loosely and is held weakly is a look-alike's. Its slack = the ICP residual
+  // in units of the map's stored fit level (localize/fit_level.hpp), over the weakest
+  // constraint: the squared distance, in the map's own noise units, that the pose may slide
+  // along its weakest direction before the residual doubles. A true pose either fits near the
+  // map's level (the scan sees what the map saw) or, fitting loosely (new objects, a changed
+  // site), is held firmly in every direction. Above this the pose is refused (counted as
+  // degenerate). Not tested for a map without a fit level; 0 = not tested. 250: the largest
+  // round value below every wrong pose of the development sets (`paper` seeds 2, 12, 16: 272,
+  // 1235, 1316, 1560); their true poses lie at most at 445, mostly under 120, the BALM dev
+  // half's under 50 (docs/results.md).
+  double max_slack = 250.0;
   UniquenessConfig uniqueness;
   MatcherConfig matcher;
   DenseFallbackConfig dense_fallback;
@@ -171,11 +182,13 @@ struct StageTimesMs {  // wall clock [ms]
 // or failure to find one is counted once, at the first gate it failed. A scan that is not
 // localized says here which gate held it back; a localized one, what it passed before.
 struct Refusals {
-  int no_start = 0;    // no consistent correspondence cluster, or no search pose
-  int probe = 0;       // a search pose whose probe ICP ended above the probe gate
-  int icp = 0;         // ICP not converged, too few inliers, or (normal verification) fitness
-  int residual = 0;    // ICP residual above the acceptance's gate
-  int degenerate = 0;  // a direction the inliers hardly constrain (min_weakest_constraint)
+  int no_start = 0;  // no consistent correspondence cluster, or no search pose
+  int probe = 0;     // a search pose whose probe ICP ended above the probe gate
+  int icp = 0;       // ICP not converged, too few inliers, or (normal verification) fitness
+  int residual = 0;  // ICP residual above the acceptance's gate
+  // A direction the inliers hardly constrain (min_weakest_constraint), or hardly for how
+  // loosely they fit (max_slack).
+  int degenerate = 0;
   int free_space = 0;  // more of the place's points where the scan looked through than allowed
 };
 
@@ -211,8 +224,9 @@ void load_icp_target(const PlaceDbView& db, std::size_t place, Cloud& target, No
 class Localizer {
  public:
   // Matches against db's voting section in place (a view: no copy of the rows; 4 bytes of norm
-  // and 8 of entry per row) and makes the per-worker scratch for up to `workers`. `features`:
-  // the map's (feature_config_from_db).
+  // and 8 of entry per row; the database it views must outlive the localizer, the view itself
+  // need not) and makes the per-worker scratch for up to `workers`. `features`: the map's
+  // (feature_config_from_db).
   // Throws std::invalid_argument / PlaceDbError on a database without the needed sections.
   Localizer(const PlaceDbView& db, const FeatureConfig& features, IntensityChannel intensity,
             const LocalizerConfig& config, PlaceVoter& voter, int workers);

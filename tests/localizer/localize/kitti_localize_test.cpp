@@ -20,6 +20,7 @@
 
 #include <Eigen/Geometry>
 
+#include "localizer/localize/fit_level.hpp"
 #include "localizer/localize/localizer.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "platform/thread.hpp"
@@ -88,12 +89,14 @@ class KittiLocalize : public ::testing::Test {
       }
       builder.add_place(place, T.translation(), *pool_);
     }
+    db_copy_ = new PlaceDb(builder.db());
     db_path_ = new fs::path(ishot::test::temp_dir() / "kitti.ishotdb");
     write_place_db(builder.db(), *db_path_);
     db_ = new MappedPlaceDb(*db_path_);
   }
   static void TearDownTestSuite() {
     delete db_;
+    delete db_copy_;
     delete db_path_;
     delete pool_;
     delete poses_;
@@ -123,11 +126,13 @@ class KittiLocalize : public ::testing::Test {
   static WorkerPool* pool_;
   static fs::path* db_path_;
   static MappedPlaceDb* db_;
+  static PlaceDb* db_copy_;  // the built database in memory, for variants of its metadata
 };
 std::map<int, Eigen::Isometry3d>* KittiLocalize::poses_ = nullptr;
 WorkerPool* KittiLocalize::pool_ = nullptr;
 fs::path* KittiLocalize::db_path_ = nullptr;
 MappedPlaceDb* KittiLocalize::db_ = nullptr;
+PlaceDb* KittiLocalize::db_copy_ = nullptr;
 
 TEST_F(KittiLocalize, DatabaseHoldsThreePlacesWithTheMapsFeatureConfig) {
   const PlaceDbView& view = db_->view();
@@ -206,6 +211,40 @@ TEST_F(KittiLocalize, QueriesLocalizeToTheirPlaceWithinHalfAMetre) {
     const IcpResult reference = icp.align(prepared.voxels, target, normals, search, truth, *pool_);
     EXPECT_LT((reference.T_target_source.translation() - r.T_map_base.translation()).norm(), 0.05)
         << frame << ": not the scans' own optimum";
+  }
+}
+
+// The slack gate (LocalizerConfig::max_slack) reads the residual in units of the map's stored
+// fit level: the map of these three frames has none, so it does not test; with a stored level
+// that puts query 199's accepted pose at half the gate the pose is the same bit for bit, and
+// at twice the gate that place is refused as degenerate.
+TEST_F(KittiLocalize, SlackGateMeasuresTheResidualInTheMapsFitLevel) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  CountingVoter voter(keypoints_per_place(db_->view()), {});
+  const LocalizerConfig config;
+  ASSERT_GT(config.max_slack, 0.0);
+  Localizer plain(db_->view(), f.features, f.intensity, config, voter, pool_->size());
+  const LocalizeResult base = plain.localize(query(199), {}, Eigen::Vector3f::Zero(), *pool_);
+  ASSERT_TRUE(base.success) << to_string(base.status);
+  ASSERT_EQ(base.place_id, 198u);
+  EXPECT_EQ(base.refused.degenerate, 0);
+  // The level at which this pose's slack equals the gate.
+  const double level_at_gate =
+      base.icp_residual_m2 / (config.max_slack * base.icp_weakest_constraint);
+  for (const double share : {0.5, 2.0}) {
+    SCOPED_TRACE(share);
+    PlaceDb with_level = *db_copy_;
+    with_level.metadata.emplace_back(kFitResidualKey, std::to_string(level_at_gate / share));
+    Localizer gated(with_level.view(), f.features, f.intensity, config, voter, pool_->size());
+    const LocalizeResult r = gated.localize(query(199), {}, Eigen::Vector3f::Zero(), *pool_);
+    if (share < 1.0) {
+      ASSERT_TRUE(r.success);
+      EXPECT_EQ(r.refused.degenerate, 0);
+      EXPECT_TRUE(r.T_map_base.isApprox(base.T_map_base, 0.0));
+    } else {
+      EXPECT_GE(r.refused.degenerate, 1);
+      EXPECT_TRUE(!r.success || r.place_id != 198u || !r.T_map_base.isApprox(base.T_map_base, 0.0));
+    }
   }
 }
 
