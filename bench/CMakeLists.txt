@@ -14,6 +14,10 @@ foreach(source ${bench_sources})
   ishot_target_defaults(${name})
 endforeach()
 
+if(TARGET bench_neighbors)
+  target_link_libraries(bench_neighbors PRIVATE ishot::localizer_features)
+endif()
+
 # Ours vs PCL, side by side (PCL is a reference only). OpenMP for PCL's header-only
 # ISSKeypoint3D threads; the *OMP features come precompiled with OpenMP in libpcl_features.
 if(PCL_FOUND AND ISHOT_PCL_CHECKS)

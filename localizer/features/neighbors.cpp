@@ -1,6 +1,8 @@
 #include "localizer/features/neighbors.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #if defined(__SSE2__)
@@ -58,53 +60,58 @@ struct NeighborSearch::Tree {
   }
 
   using Node = KdTree::Node;
-  struct Query {
-    float q[3];
-    float radius2;
-    std::vector<Neighbor>* out;
-  };
 
-  // Appends the points k in [begin, end) within the radius, in k order. The distance is computed
-  // as nanoflann's L2_Simple_Adaptor does, ((0 + dx^2) + dy^2) + dz^2, four points at a time
-  // where SSE2 is there (the same IEEE operations, so the same bits).
-  void scan_leaf(const Query& w, std::size_t begin, std::size_t end) const {
-    const float *px = x.data(), *py = y.data(), *pz = z.data();
-    const uint32_t* ids = index.vAcc.data();
-    const float qx = w.q[0], qy = w.q[1], qz = w.q[2], radius2 = w.radius2;
-    std::vector<Neighbor>& out = *w.out;
+  // The squared distance from q to the point at leaf position k, as nanoflann's
+  // L2_Simple_Adaptor computes it: ((0 + dx^2) + dy^2) + dz^2.
+  [[nodiscard]] float dist2(const float (&q)[3], std::size_t k) const {
+    const float dx = q[0] - x[k], dy = q[1] - y[k], dz = q[2] - z[k];
+    float d2 = dx * dx;
+    d2 += dy * dy;
+    d2 += dz * dz;
+    return d2;
+  }
+
+  // A query is a struct with the point q[3], bound() (squared distances below it are visited),
+  // visit(k, d2) and kShrinks (visit may lower the bound: it is then read again per point).
+  // RadiusQuery and NearestQuery below.
+
+  // Visits the points k in [begin, end), in k order, whose squared distance is below the bound.
+  // Four points at a time where SSE2 is there: the same IEEE operations as dist2, so the same
+  // bits.
+  template <class Query>
+  void scan_leaf(Query& w, std::size_t begin, std::size_t end) const {
     std::size_t k = begin;
 #if defined(__SSE2__)
-    const __m128 vx = _mm_set1_ps(qx), vy = _mm_set1_ps(qy), vz = _mm_set1_ps(qz);
-    const __m128 vr = _mm_set1_ps(radius2);
+    const __m128 vx = _mm_set1_ps(w.q[0]), vy = _mm_set1_ps(w.q[1]), vz = _mm_set1_ps(w.q[2]);
     for (; k + 4 <= end; k += 4) {
-      const __m128 dx = _mm_sub_ps(vx, _mm_loadu_ps(px + k));
-      const __m128 dy = _mm_sub_ps(vy, _mm_loadu_ps(py + k));
-      const __m128 dz = _mm_sub_ps(vz, _mm_loadu_ps(pz + k));
+      const __m128 dx = _mm_sub_ps(vx, _mm_loadu_ps(x.data() + k));
+      const __m128 dy = _mm_sub_ps(vy, _mm_loadu_ps(y.data() + k));
+      const __m128 dz = _mm_sub_ps(vz, _mm_loadu_ps(z.data() + k));
       const __m128 d2 =
           _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-      int mask = _mm_movemask_ps(_mm_cmplt_ps(d2, vr));
+      int mask = _mm_movemask_ps(_mm_cmplt_ps(d2, _mm_set1_ps(w.bound())));
       if (mask == 0) continue;
-      alignas(16) float dist2[4];
-      _mm_store_ps(dist2, d2);
+      alignas(16) float lanes[4];
+      _mm_store_ps(lanes, d2);
       for (; mask != 0; mask &= mask - 1) {
         const int lane = __builtin_ctz(static_cast<unsigned>(mask));
-        out.push_back({ids[k + static_cast<std::size_t>(lane)], dist2[lane]});
+        if (!Query::kShrinks || lanes[lane] < w.bound()) {
+          w.visit(k + static_cast<std::size_t>(lane), lanes[lane]);
+        }
       }
     }
 #endif
     for (; k < end; ++k) {
-      const float dx = qx - px[k], dy = qy - py[k], dz = qz - pz[k];
-      float dist2 = dx * dx;
-      dist2 += dy * dy;
-      dist2 += dz * dz;
-      if (dist2 < radius2) out.push_back({ids[k], dist2});
+      const float d2 = dist2(w.q, k);
+      if (d2 < w.bound()) w.visit(k, d2);
     }
   }
 
-  // Depth first, nearer child first; the farther child only when its box can hold a point within
-  // the radius. dists[d] is the squared distance from the query to the node's box along axis d and
-  // mindist2 their sum (nanoflann's incremental bound, with the same rounding).
-  void walk(const Query& w, const Node* node, float mindist2, float (&dists)[3]) const {
+  // Depth first, nearer child first; the farther child only when its box can hold a point below
+  // the bound. dists[d] is the squared distance from the query to the node's box along axis d
+  // and mindist2 their sum (nanoflann's incremental bound, with the same rounding).
+  template <class Query>
+  void walk(Query& w, const Node* node, float mindist2, float (&dists)[3]) const {
     if (node->child1 == nullptr && node->child2 == nullptr) {
       scan_leaf(w, node->node_type.lr.left, node->node_type.lr.right);
       return;
@@ -119,8 +126,27 @@ struct NeighborSearch::Tree {
     const float saved = dists[axis];
     mindist2 = mindist2 + cut - saved;
     dists[axis] = cut;
-    if (mindist2 <= w.radius2) walk(w, low_first ? node->child2 : node->child1, mindist2, dists);
+    if (mindist2 <= w.bound()) walk(w, low_first ? node->child2 : node->child1, mindist2, dists);
     dists[axis] = saved;
+  }
+
+  // Squared distance from q to the root box, per axis and summed, as nanoflann's
+  // computeInitialDistances.
+  float root_distances(const float (&q)[3], float (&dists)[3]) const {
+    float mindist2 = 0.0f;
+    for (int d = 0; d < 3; ++d) {
+      dists[d] = 0.0f;
+      const auto& box = index.root_bbox[static_cast<std::size_t>(d)];
+      if (q[d] < box.low) {
+        dists[d] = (q[d] - box.low) * (q[d] - box.low);
+        mindist2 += dists[d];
+      }
+      if (q[d] > box.high) {
+        dists[d] = (q[d] - box.high) * (q[d] - box.high);
+        mindist2 += dists[d];
+      }
+    }
+    return mindist2;
   }
 };
 
@@ -130,27 +156,62 @@ NeighborSearch::~NeighborSearch() = default;
 NeighborSearch::NeighborSearch(NeighborSearch&&) noexcept = default;
 NeighborSearch& NeighborSearch::operator=(NeighborSearch&&) noexcept = default;
 
+namespace {
+
+// Every point below the radius, appended in walk order.
+struct RadiusQuery {
+  static constexpr bool kShrinks = false;
+  float q[3];
+  float radius2;
+  const uint32_t* ids;  // leaf position -> cloud index
+  std::vector<Neighbor>* out;
+  [[nodiscard]] float bound() const { return radius2; }
+  void visit(std::size_t k, float d2) const { out->push_back({ids[k], d2}); }
+};
+
+// The nearest point below the bound, which shrinks to the nearest found so far: the first of
+// the smallest distance in the walk's order is kept, as nanoflann's KNNResultSet keeps it for
+// k = 1.
+struct NearestQuery {
+  static constexpr bool kShrinks = true;
+  float q[3];
+  float best2;
+  std::size_t best = 0;
+  bool found = false;
+  [[nodiscard]] float bound() const { return best2; }
+  void visit(std::size_t k, float d2) {
+    best2 = d2;
+    best = k;
+    found = true;
+  }
+};
+
+}  // namespace
+
 std::size_t NeighborSearch::radius(const Eigen::Vector3f& query, float radius_m,
                                    std::vector<Neighbor>& out) const {
   out.clear();
   if (cloud_->empty()) return 0;
-  const Tree::Query walk{{query.x(), query.y(), query.z()}, radius_m * radius_m, &out};
-  // Squared distance to the root box, as nanoflann's computeInitialDistances.
-  float dists[3] = {0.0f, 0.0f, 0.0f};
-  float mindist2 = 0.0f;
-  for (int d = 0; d < 3; ++d) {
-    const auto& box = tree_->index.root_bbox[static_cast<std::size_t>(d)];
-    if (walk.q[d] < box.low) {
-      dists[d] = (walk.q[d] - box.low) * (walk.q[d] - box.low);
-      mindist2 += dists[d];
-    }
-    if (walk.q[d] > box.high) {
-      dists[d] = (walk.q[d] - box.high) * (walk.q[d] - box.high);
-      mindist2 += dists[d];
-    }
-  }
-  tree_->walk(walk, tree_->index.root_node, mindist2, dists);
+  RadiusQuery w{
+      {query.x(), query.y(), query.z()}, radius_m * radius_m, tree_->index.vAcc.data(), &out};
+  float dists[3];
+  const float mindist2 = tree_->root_distances(w.q, dists);
+  tree_->walk(w, tree_->index.root_node, mindist2, dists);
   return out.size();
+}
+
+bool NeighborSearch::nearest_within(const Eigen::Vector3f& query, float max_dist2_m2,
+                                    Neighbor& out) const {
+  if (cloud_->empty() || !(max_dist2_m2 >= 0.0f)) return false;
+  // Just above the bound, so that a point exactly at it is found (d2 < best2).
+  NearestQuery w{{query.x(), query.y(), query.z()},
+                 std::nextafter(max_dist2_m2, std::numeric_limits<float>::infinity())};
+  float dists[3];
+  const float mindist2 = tree_->root_distances(w.q, dists);
+  tree_->walk(w, tree_->index.root_node, mindist2, dists);
+  if (!w.found) return false;
+  out = {tree_->index.vAcc[w.best], w.best2};
+  return true;
 }
 
 std::size_t NeighborSearch::nearest(const Eigen::Vector3f& query, std::size_t k,

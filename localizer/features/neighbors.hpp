@@ -37,6 +37,12 @@ class NeighborSearch {
   std::size_t nearest(const Eigen::Vector3f& query, std::size_t k,
                       std::vector<Neighbor>& out) const;
 
+  // The nearest point with squared distance <= max_dist2_m2, into `out`; false when there is
+  // none. The same point as nearest(query, 1) whenever that one lies within the bound (ties
+  // too: the tree is walked in the same order), but subtrees beyond the bound are never
+  // entered, so a query far from every point costs little (ICP's outliers). No allocation.
+  bool nearest_within(const Eigen::Vector3f& query, float max_dist2_m2, Neighbor& out) const;
+
   [[nodiscard]] const Cloud& cloud() const noexcept { return *cloud_; }
 
  private:

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -45,6 +46,8 @@ namespace {
 // Points per chunk: large enough that the 6x6 partials are cheap to reduce, small enough that two
 // workers balance on a few thousand points.
 constexpr std::size_t kChunkPoints = 256;
+// The final evaluation's nearest neighbour, however far (fitness_m2 counts every point).
+constexpr float kNoBound = std::numeric_limits<float>::infinity();
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("IcpConfig: " + what);
@@ -128,8 +131,6 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
   // Scratch: grows to the largest source / pool seen, then is reused (no allocation per call).
   const std::size_t chunks = (n + kChunkPoints - 1) / kChunkPoints;
   if (partials_.size() < chunks) partials_.resize(chunks);
-  if (neighbors_.size() < static_cast<std::size_t>(pool.size())) neighbors_.resize(pool.size());
-  for (auto& v : neighbors_) v.reserve(1);
 
   // Source centroid and rms radius (sequential: deterministic). The increment is a rotation about
   // the transformed centroid, which decouples rotation from translation in H even when the
@@ -165,16 +166,18 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
                                   (n + static_cast<std::size_t>(config_.max_iteration_points) - 1) /
                                       static_cast<std::size_t>(config_.max_iteration_points))
           : 1;
+  // `fitness`: the nearest neighbour of every point, however far, for fitness_m2 (the final
+  // evaluation); otherwise only within the gate, which spares the tree walk of the outliers
+  // and finds the same inliers.
   const auto evaluate = [&](const Eigen::Isometry3d& T, float gate_m, double kernel_m,
-                            std::size_t step) {
+                            std::size_t step, bool fitness) {
     const Eigen::Matrix3d R = T.linear();
     const Eigen::Vector3d t = T.translation();
     const Eigen::Vector3d c = T * centroid;
     const float gate2 = gate_m * gate_m;
     const double kernel2 = kernel_m * kernel_m;
     const double inv_scale = 1.0 / scale_m;
-    pool.parallel_for(chunks, 1, [&](std::size_t begin, std::size_t end, int worker) {
-      std::vector<Neighbor>& nn = neighbors_[static_cast<std::size_t>(worker)];
+    pool.parallel_for(chunks, 1, [&](std::size_t begin, std::size_t end, int /*worker*/) {
       for (std::size_t chunk = begin; chunk < end; ++chunk) {
         Partial& part = partials_[chunk];
         part.clear();
@@ -184,10 +187,14 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
           const Eigen::Vector3d p = R * Eigen::Vector3d(source.x[i], source.y[i], source.z[i]) + t;
           if (!p.allFinite()) continue;
           ++part.finite;
-          if (target_search.nearest(p.cast<float>(), 1, nn) == 0) continue;
-          const Neighbor& hit = nn[0];
-          part.fitness_sum_m2 += static_cast<double>(hit.dist2_m2);
-          if (hit.dist2_m2 > gate2) continue;  // outlier: nothing within the gate
+          Neighbor hit;
+          if (!target_search.nearest_within(p.cast<float>(), fitness ? kNoBound : gate2, hit)) {
+            continue;  // outlier: nothing within the gate
+          }
+          if (fitness) {
+            part.fitness_sum_m2 += static_cast<double>(hit.dist2_m2);
+            if (hit.dist2_m2 > gate2) continue;
+          }
           const uint32_t j = hit.index;
           if (target_normals.valid[j] == 0) continue;  // no plane to project on
           const Eigen::Vector3d q(target.x[j], target.y[j], target.z[j]);
@@ -221,7 +228,7 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
     // The kernel shrinks with the gate: wide while the pose is far off, tight at the end.
     const double kernel_m = static_cast<double>(config_.robust_kernel_m) *
                             static_cast<double>(gate_m / config_.max_correspondence_m);
-    evaluate(T, gate_m, kernel_m, stride);
+    evaluate(T, gate_m, kernel_m, stride, false);
     if (total.inliers < min_inliers) {
       status = IcpStatus::kTooFewCorrespondences;
       break;
@@ -249,7 +256,7 @@ IcpResult PointToPlaneIcp::align(const Cloud& source, const Cloud& target,
   }
 
   // Report at the returned pose with the fine gate, so residual and inliers describe it exactly.
-  evaluate(T, config_.max_correspondence_m, static_cast<double>(config_.robust_kernel_m), 1);
+  evaluate(T, config_.max_correspondence_m, static_cast<double>(config_.robust_kernel_m), 1, true);
   if (total.inliers < min_inliers) status = IcpStatus::kTooFewCorrespondences;
   result.T_target_source = T;
   result.status = status;

@@ -95,8 +95,7 @@ class PointToPlaneIcp {
 
  private:
   IcpConfig config_;
-  std::vector<Partial> partials_;                 // one per chunk of the source
-  std::vector<std::vector<Neighbor>> neighbors_;  // one per worker
+  std::vector<Partial> partials_;  // one per chunk of the source
 };
 
 }  // namespace ishot::localizer

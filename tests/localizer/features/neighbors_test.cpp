@@ -50,6 +50,49 @@ TEST(NeighborSearch, NearestIsSortedAndExact) {
   for (std::size_t k = 0; k < 10; ++k) EXPECT_NEAR(found[k].dist2_m2, all[k], 1e-5f);
 }
 
+// The bounded nearest neighbour is nearest(query, 1) when that lies within the bound, nothing
+// otherwise, on queries near and far from the cloud, at bounds that cut between them; on a grid
+// (many equal distances) the same index as nearest() too.
+TEST(NeighborSearch, NearestWithinIsTheNearestUnderTheBound) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-14.0f, 14.0f);
+  Cloud grid;
+  for (int x = 0; x < 20; ++x) {
+    for (int y = 0; y < 20; ++y) {
+      grid.push_back(0.5f * static_cast<float>(x) - 5, 0.5f * static_cast<float>(y) - 5, 0, 0);
+    }
+  }
+  const Cloud scattered = random_cloud(4000, 3);
+  for (const Cloud* cloud : {&scattered, static_cast<const Cloud*>(&grid)}) {
+    const NeighborSearch search(*cloud);
+    std::vector<Neighbor> nearest;
+    int within = 0, beyond = 0;
+    for (int q = 0; q < 2000; ++q) {
+      const Eigen::Vector3f p(u(rng), u(rng), u(rng) * 0.3f);
+      const Eigen::Vector3f on_grid(0.25f * static_cast<float>(q % 40) - 5, 0.25f, 0.0f);
+      const Eigen::Vector3f query = cloud == &grid && q % 2 == 0 ? on_grid : p;
+      ASSERT_EQ(search.nearest(query, 1, nearest), 1u);
+      for (const float bound : {0.01f, 0.25f, 1.0f, 9.0f, nearest[0].dist2_m2}) {
+        Neighbor hit;
+        const bool found = search.nearest_within(query, bound, hit);
+        ASSERT_EQ(found, nearest[0].dist2_m2 <= bound) << q << " " << bound;
+        if (!found) {
+          ++beyond;
+          continue;
+        }
+        ++within;
+        EXPECT_EQ(hit.index, nearest[0].index) << q << " " << bound;
+        EXPECT_EQ(hit.dist2_m2, nearest[0].dist2_m2);
+      }
+    }
+    EXPECT_GT(within, 1000);  // both outcomes exercised
+    EXPECT_GT(beyond, 1000);
+  }
+  const Cloud empty;
+  Neighbor hit;
+  EXPECT_FALSE(NeighborSearch(empty).nearest_within({0, 0, 0}, 100.0f, hit));
+}
+
 TEST(NeighborSearch, EmptyAndSmallClouds) {
   const Cloud empty;
   const NeighborSearch search(empty);
