@@ -1,8 +1,8 @@
 #pragma once
 // 3D neighbour search over a Cloud's own x/y/z arrays (nanoflann k-d tree built through an
-// adaptor; radius queries read a copy of the coordinates in the tree's leaf order, 12 bytes a
-// point). The cloud must outlive the index and not change while it exists. Queries
-// are const and thread-safe; each thread passes its own result vector, which is cleared and
+// adaptor; radius and bounded nearest queries read a copy of the coordinates in the tree's leaf
+// order, 12 bytes a point). The cloud must outlive the index and not change while it exists.
+// Queries are const and thread-safe; each thread passes its own result vector, which is cleared and
 // refilled, so a query allocates only while that vector grows beyond its capacity.
 #include <cstddef>
 #include <cstdint>
