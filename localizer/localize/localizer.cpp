@@ -129,7 +129,9 @@ Acceptance fallback_gate(const LocalizerConfig& config) {
 }
 
 struct Localizer::State {
-  const PlaceDbView db;  // a copy of the spans: the caller's view may be a temporary
+  // A copy of the view (its spans and its table of descriptor sections): the caller's view may
+  // be a temporary. Everything below that points into a view points into this one.
+  const PlaceDbView db;
   FeatureConfig features;
   IntensityChannel intensity;
   PlaceVoter& voter;
@@ -210,7 +212,7 @@ struct Localizer::State {
         features(f),
         intensity(i),
         voter(v),
-        vote_db(voting_view(d, i)),
+        vote_db(voting_view(db, i)),
         matcher(c.matcher, workers),
         grouping(c.grouping),
         icp(c.icp),
@@ -220,8 +222,8 @@ struct Localizer::State {
         free_space(c.free_space),
         max_free_space_violation(c.max_free_space_violation),
         min_weakest_constraint(c.min_weakest_constraint),
-        max_residual_per_constraint_m2(slack_gate(d, c)),
-        search_accept_residual_m2(search_gate(d, c)) {}
+        max_residual_per_constraint_m2(slack_gate(db, c)),
+        search_accept_residual_m2(search_gate(db, c)) {}
 
   // The fixed search_accept_residual_m2, tightened to search_accept_fit_ratio times the map's
   // stored fit level where that is lower (a database without one, or a ratio of 0: fixed).
@@ -692,7 +694,7 @@ Localizer::Localizer(const PlaceDbView& db, const FeatureConfig& features,
   FeatureConfig f = features;
   f.max_range_m = config_.max_range_m;
   state_ = std::make_unique<State>(db, f, intensity, config_, voter, workers);
-  state_->shot_section = db.find_descriptors(kVerifySection);
+  state_->shot_section = state_->db.find_descriptors(kVerifySection);  // into the copy
   if (state_->shot_section == nullptr) {
     throw PlaceDbError("place database lacks the \"shot\" section", "section table");
   }
