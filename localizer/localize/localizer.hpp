@@ -118,10 +118,9 @@ struct LocalizerConfig {
   // along its weakest direction before the residual doubles. A true pose either fits near the
   // map's level (the scan sees what the map saw) or, fitting loosely (new objects, a changed
   // site), is held firmly in every direction. Above this the pose is refused (counted as
-  // degenerate). Not tested for a map without a fit level; 0 = not tested. 250: the largest
-  // round value below every wrong pose of the development sets (`paper` seeds 2, 12, 16: 272,
-  // 1235, 1316, 1560); their true poses lie at most at 445, mostly under 120, the BALM dev
-  // half's under 50 (docs/results.md).
+  // degenerate). Not tested for a map without a fit level; 0 = not tested. 250: below every
+  // wrong pose of the development seeds, above nearly all of their true ones (how it was
+  // chosen and what it costs: docs/results.md).
   double max_slack = 250.0;
   UniquenessConfig uniqueness;
   MatcherConfig matcher;
