@@ -28,6 +28,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
 # The k-d tree of localizer/features when present (found here: the package config needs it too).
 find_package(nanoflann QUIET)
 
@@ -80,6 +81,7 @@ add_subdirectory(sim)
 add_subdirectory(localizer)
 add_subdirectory(pipeline)
 add_subdirectory(runtime)
+add_subdirectory(workflow)
 add_subdirectory(tools)
 include(cmake/IshotPackage.cmake)
 

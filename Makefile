@@ -7,7 +7,8 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 DATA ?= ../shared/data
 DEBS = cmake ninja-build g++ pkg-config libboost-dev libpcap-dev libyaml-cpp-dev libcli11-dev \
-       libgtest-dev libgmock-dev libbenchmark-dev libeigen3-dev libnanoflann-dev libpng-dev
+       libgtest-dev libgmock-dev libbenchmark-dev libeigen3-dev libnanoflann-dev libpng-dev \
+       nlohmann-json3-dev pybind11-dev python3-dev python3-numpy python3-pytest
 
 .PHONY: deps build demo test clean
 

@@ -241,7 +241,7 @@ struct OfflineRun {
   [[nodiscard]] double total_ms() const { return assemble_ms + convert_ms + localize_ms; }
 };
 
-// tools/map_inputs.cpp assemble_scan_cloud, then localize as tools/cmd_localize.cpp does.
+// workflow/map_inputs.cpp assemble_scan_cloud, then localize as tools/cmd_localize.cpp does.
 OfflineRun run_offline(Map& map, const TestScan& s, platform::WorkerPool& pool) {
   OfflineRun r;
   int64_t t0 = platform::monotonic_ns();

@@ -15,7 +15,7 @@ target_link_libraries(ishot_all INTERFACE ishot_version ${ishot_libraries})
 install(TARGETS ${ishot_libraries} ishot_version ishot_all EXPORT ishotTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS ishot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(folder platform driver report calib config localizer pipeline runtime sim)
+foreach(folder platform driver report calib config localizer pipeline runtime sim workflow)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${folder} DESTINATION include/ishot
           FILES_MATCHING PATTERN "*.hpp")
 endforeach()

@@ -285,7 +285,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
   }
 
   void localize_slot(const ScanSlot& slot) {
-    // Calibrate and convert, as the offline path does (tools/map_inputs.cpp
+    // Calibrate and convert, as the offline path does (workflow/map_inputs.cpp
     // assemble_scan_cloud), so fast replay gives the same pose bits.
     const auto& p = slot.cloud.points;
     cloud.clear();

@@ -3,7 +3,8 @@ add_library(ishot_test_support INTERFACE)
 target_include_directories(ishot_test_support INTERFACE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ishot_test_support INTERFACE
   ISHOT_SHARED_DATA_DEFAULT="${ISHOT_SHARED_DATA}")
-target_link_libraries(ishot_test_support INTERFACE GTest::gtest GTest::gtest_main GTest::gmock)
+target_link_libraries(ishot_test_support INTERFACE GTest::gtest GTest::gtest_main GTest::gmock
+                                                   nlohmann_json::nlohmann_json)
 
 function(ishot_add_tests folder)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})

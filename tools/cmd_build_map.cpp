@@ -20,10 +20,11 @@
 #include "localizer/places/path_places.hpp"
 #include "platform/clock.hpp"
 #include "platform/worker_pool.hpp"
-#include "tools/cloud_files.hpp"
 #include "tools/commands.hpp"
-#include "tools/map_inputs.hpp"
-#include "tools/posed_clouds.hpp"
+#include "tools/posed_cloud_options.hpp"
+#include "workflow/cloud_map.hpp"
+#include "workflow/map_inputs.hpp"
+#include "workflow/posed_clouds.hpp"
 
 namespace ishot::tools {
 
@@ -33,8 +34,8 @@ namespace fs = std::filesystem;
 
 struct Options {
   std::string recording, mount, trajectory, intensity;
-  PosedCloudOptions clouds;
-  CloudFormatOptions format;
+  workflow::PosedCloudOptions clouds;
+  workflow::CloudFormatOptions format;
   localizer::PathPlaceConfig path;  // --place-spacing-m, --place-window-m
   float intensity_scale = 0.0f;     // 0: from the map's own intensities
   std::string out;
@@ -49,34 +50,26 @@ void progress(std::size_t done, std::size_t total) {
   if (done == total) std::fprintf(stderr, "\n");
 }
 
-// How well the map's places fit each other (localizer/localize/fit_level.hpp), stored for the
-// localizer's gates that are relative to it; a map without such pairs of places stores none.
-void store_fit_level(localizer::MapBuilder& builder, platform::WorkerPool& pool) {
-  const std::optional<double> level =
-      localizer::map_fit_residual_m2(builder.db().view(), localizer::FitLevelConfig{}, pool);
+// The map's fit level (workflow::store_fit_level), said on stderr.
+void report_fit_level(const std::optional<double>& level) {
   if (!level) {
     std::fprintf(stderr, "build-map: no pair of places to measure the map's fit level\n");
     return;
   }
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", *level);
-  builder.add_metadata(localizer::kFitResidualKey, text);
-  std::fprintf(stderr, "build-map: fit level of the places (median ICP residual) %s m^2\n", text);
+  std::fprintf(stderr, "build-map: fit level of the places (median ICP residual) %.6g m^2\n",
+               *level);
 }
-
-// Each cloud is cut at this range around its own sensor (paper Sec. IV-B).
-constexpr float kCloudRangeM = 40.0f;
 
 void run(const Options& o) {
   const bool from_recording = !o.recording.empty();
   if (from_recording == !o.clouds.clouds.empty()) {
-    throw ToolInputError("give either --recording DIR or --clouds DIR with --poses FILE");
+    throw workflow::InputError("give either --recording DIR or --clouds DIR with --poses FILE");
   }
-  if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
-  if (o.out.empty()) throw ToolInputError("--out is required");
+  if (o.threads < 1 || o.threads > 256) throw workflow::InputError("--threads must be 1..256");
+  if (o.out.empty()) throw workflow::InputError("--out is required");
   std::optional<calib::IntensityLut> lut;
   if (!o.intensity.empty()) {
-    require_file(o.intensity, "--intensity");
+    workflow::require_file(o.intensity, "--intensity");
     lut = config::read_intensity_lut(o.intensity);
   }
   localizer::MapBuildConfig config;
@@ -91,18 +84,18 @@ void run(const Options& o) {
     const fs::path mount_path = o.mount.empty() ? dir / "mount.yaml" : fs::path(o.mount);
     const fs::path trajectory_path =
         o.trajectory.empty() ? dir / "trajectory.tum" : fs::path(o.trajectory);
-    require_file(pcap, "--recording");
-    require_file(mount_path, o.mount.empty() ? "--recording" : "--mount");
-    require_file(trajectory_path, o.trajectory.empty() ? "--recording" : "--trajectory");
+    workflow::require_file(pcap, "--recording");
+    workflow::require_file(mount_path, o.mount.empty() ? "--recording" : "--mount");
+    workflow::require_file(trajectory_path, o.trajectory.empty() ? "--recording" : "--trajectory");
     if (o.intensity_scale > 0.0f) config.features.ishot.intensity_scale = o.intensity_scale;
     config.features.max_range_m = 0.0f;  // the place cut already dropped points beyond 40 m
     const calib::MountModel mount = config::read_mount_yaml(mount_path);
     const calib::Trajectory trajectory = calib::read_tum(trajectory_path);
     std::fprintf(stderr, "build-map: assembling %s into places (%s)\n", pcap.c_str(),
                  lut ? "ISHOT-C, calibrated intensity" : "ISHOT, raw intensity: no --intensity");
-    const MapDrive drive =
-        cut_map_drive(pcap, mount, trajectory, lut ? &*lut : nullptr, localizer::PlaceCutConfig{});
-    if (drive.points == 0) throw ToolInputError("--recording: the drive assembled no points");
+    const workflow::MapDrive drive = workflow::cut_map_drive(
+        pcap, mount, trajectory, lut ? &*lut : nullptr, localizer::PlaceCutConfig{});
+    if (drive.points == 0) throw workflow::InputError("--recording: the drive assembled no points");
     localizer::MapBuilder builder(config);
     builder.add_metadata("source", pcap.string());
     const Eigen::Vector3d sensor_in_base = mount.T_base_mount.translation();
@@ -111,7 +104,7 @@ void run(const Options& o) {
       builder.add_place(place, (place.T_world_base * sensor_in_base).cast<float>(), pool);
       progress(i + 1, drive.places.size());
     }
-    store_fit_level(builder, pool);
+    report_fit_level(workflow::store_fit_level(builder, pool));
     write_place_db(builder.db(), o.out);
     const auto& s = builder.stats();
     std::printf(
@@ -125,34 +118,20 @@ void run(const Options& o) {
   }
 
   // --- Posed clouds: places along the clouds' path (one cloud each with a window of 0).
-  if (lut) throw ToolInputError("--intensity applies to recordings (per-beam LUT), not --clouds");
-  const std::vector<PosedCloudFile> clouds = list_posed_clouds(o.clouds, o.format, "");
-  const CloudFormat cloud_format = parse_cloud_format(o.format.cloud_format);
-  std::vector<Eigen::Vector3d> positions;
-  for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
-  const std::vector<localizer::PathPlace> plan = localizer::plan_path_places(positions, o.path);
-  // Any sensor's units: the map's own scale unless given (stored; queries use it).
-  config.features.ishot.intensity_scale =
-      o.intensity_scale > 0.0f ? o.intensity_scale : cloud_intensity_scale(clouds, cloud_format);
-  // One cloud per place: the 40 m cut around its sensor is the place's own (prepare_cloud).
-  // Merged clouds are cut around each one's own sensor here, as a recording's points are.
-  const bool merged = o.path.window_m > 0.0f;
-  config.features.max_range_m = merged ? 0.0f : kCloudRangeM;
-  localizer::MapBuilder builder(config);
-  builder.add_metadata("source", o.clouds.clouds);
-  for (std::size_t i = 0; i < plan.size(); ++i) {
-    const PosedCloudFile& centre = clouds[plan[i].centre];
-    localizer::Place place =
-        read_path_place(clouds, plan[i], cloud_format, merged ? kCloudRangeM : 0.0f);
-    place.id = static_cast<uint32_t>(centre.frame >= 0 ? centre.frame : static_cast<long>(i));
-    if (i > 0 && place.id <= builder.db().place_id.back())
-      place.id = builder.db().place_id.back() + 1;
-    builder.add_place(place, centre.T_world_sensor.translation().cast<float>(), pool);
-    progress(i + 1, plan.size());
-  }
-  store_fit_level(builder, pool);
-  write_place_db(builder.db(), o.out);
-  const auto& s = builder.stats();
+  if (lut)
+    throw workflow::InputError("--intensity applies to recordings (per-beam LUT), not --clouds");
+  const std::vector<workflow::PosedCloudFile> clouds =
+      workflow::list_posed_clouds(o.clouds, o.format, "");
+  workflow::CloudMapConfig map_config;
+  map_config.path = o.path;
+  map_config.intensity_scale = o.intensity_scale;
+  const workflow::CloudMap map = workflow::build_cloud_map(
+      workflow::file_sequence(clouds, workflow::parse_cloud_format(o.format.cloud_format),
+                              o.clouds.clouds),
+      map_config, pool, progress);
+  report_fit_level(map.fit_level_m2);
+  write_place_db(map.db, o.out);
+  const auto& s = map.stats;
   std::printf(
       "build-map: %zu places from %zu clouds, %zu voxels, %zu keypoints (%zu ISHOT ok, %zu SHOT "
       "ok); prepare %.1f s, describe %.1f s, total %.1f s; %s (%llu bytes)\n",

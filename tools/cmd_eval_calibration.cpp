@@ -1,4 +1,5 @@
-// ishot eval-calibration: learned intensity tables against the truth (docs/intensity-calibration.md).
+// ishot eval-calibration: learned intensity tables against the truth
+// (docs/intensity-calibration.md).
 #include <cstdio>
 #include <filesystem>
 #include <memory>

@@ -30,9 +30,9 @@
 #include "platform/clock.hpp"
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
-#include "tools/map_inputs.hpp"
-#include "tools/posed_clouds.hpp"
+#include "tools/posed_cloud_options.hpp"
 #include "tools/replay_options.hpp"
+#include "workflow/map_inputs.hpp"
 
 namespace ishot::tools {
 
@@ -44,11 +44,8 @@ using localizer::IntensityChannel;
 
 constexpr const char* kDefaultDescriptors = "ishot,ishot-c,shot,fpfh,usc";
 
-// A map cloud is cut at this range around its own sensor, as a recording's places are.
-constexpr float kCloudRangeM = 40.0f;
-
 // Setup errors of this command: printed with the command's name, exit code 2.
-using EvalInputError = ToolInputError;
+using EvalInputError = workflow::InputError;
 
 double seconds_since(int64_t start_ns) {
   return static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9;
@@ -58,7 +55,7 @@ double seconds_since(int64_t start_ns) {
 struct Query {
   int scan = 0;  // the scan's number in its set, or the cloud's frame number
   Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
-  std::function<ScanCloud()> load;
+  std::function<workflow::ScanCloud()> load;
 };
 struct QuerySet {
   std::string name;  // the result key
@@ -162,13 +159,13 @@ std::string results_json(const std::vector<DescriptorRun>& runs, const std::vect
 }
 
 struct Options {
-  std::string map;                  // a recorded mapping drive, or ...
-  PosedCloudOptions map_clouds;     // ... posed clouds (--clouds, --poses, ...)
-  localizer::PathPlaceConfig path;  // their places (--place-spacing-m, --place-window-m)
-  std::vector<std::string> scans;   // recorded query sets, and/or ...
-  PosedCloudOptions query;          // ... posed query clouds (--query-clouds, ...)
+  std::string map;                         // a recorded mapping drive, or ...
+  workflow::PosedCloudOptions map_clouds;  // ... posed clouds (--clouds, --poses, ...)
+  localizer::PathPlaceConfig path;         // their places (--place-spacing-m, --place-window-m)
+  std::vector<std::string> scans;          // recorded query sets, and/or ...
+  workflow::PosedCloudOptions query;       // ... posed query clouds (--query-clouds, ...)
   std::string query_name;
-  CloudFormatOptions format;
+  workflow::CloudFormatOptions format;
   float intensity_scale = 0.0f;  // 0: 100 for a recording map, the map's own for clouds
   std::string descriptors = kDefaultDescriptors;
   std::string intensity;
@@ -220,7 +217,8 @@ MapPlaces read_recording_map(const Options& o, const calib::IntensityLut* lut) {
   const calib::Trajectory trajectory = calib::read_tum(map_dir / "trajectory.tum");
   std::fprintf(stderr, "eval-descriptors: assembling the map drive %s\n",
                (map_dir / "drive.pcap").c_str());
-  MapDrive drive = cut_map_drive(map_dir / "drive.pcap", mount, trajectory, lut, o.places);
+  workflow::MapDrive drive =
+      workflow::cut_map_drive(map_dir / "drive.pcap", mount, trajectory, lut, o.places);
   if (drive.points == 0) throw EvalInputError("--map: the drive assembled no points");
   MapPlaces map;
   map.points = drive.points;
@@ -234,15 +232,18 @@ MapPlaces read_recording_map(const Options& o, const calib::IntensityLut* lut) {
 
 // Posed clouds cut into places along their path (as build-map --clouds), ids = indices.
 MapPlaces read_cloud_map(const Options& o) {
-  const std::vector<PosedCloudFile> clouds = list_posed_clouds(o.map_clouds, o.format, "");
-  const CloudFormat format = parse_cloud_format(o.format.cloud_format);
+  const std::vector<workflow::PosedCloudFile> clouds =
+      workflow::list_posed_clouds(o.map_clouds, o.format, "");
+  const workflow::CloudSequence sequence = workflow::file_sequence(
+      clouds, workflow::parse_cloud_format(o.format.cloud_format), o.map_clouds.clouds);
   std::vector<Eigen::Vector3d> positions;
-  for (const PosedCloudFile& c : clouds) positions.push_back(c.T_world_sensor.translation());
+  for (const Eigen::Isometry3d& T : sequence.T_world_sensor) positions.push_back(T.translation());
   MapPlaces map;
-  map.intensity_scale = cloud_intensity_scale(clouds, format);
+  map.intensity_scale = workflow::cloud_intensity_scale(sequence);
   for (const localizer::PathPlace& plan : localizer::plan_path_places(positions, o.path)) {
     // Each cloud cut at the 40 m of a recording's places around its own sensor.
-    localizer::Place place = read_path_place(clouds, plan, format, kCloudRangeM);
+    localizer::Place place =
+        workflow::read_path_place(sequence, plan, workflow::CloudMapConfig{}.range_m);
     place.id = static_cast<uint32_t>(map.places.size());
     map.points += place.cloud.size();
     map.viewpoints.push_back(clouds[plan.centre].T_world_sensor.translation().cast<float>());
@@ -265,21 +266,23 @@ std::vector<QuerySet> read_query_sets(const Options& o, const calib::IntensityLu
     return &sets.back();
   };
   for (const std::string& s : o.scans) {
-    const auto set = std::make_shared<const ScanSet>(read_scan_set(s, "--scans"));
+    const auto set =
+        std::make_shared<const workflow::ScanSet>(workflow::read_scan_set(s, "--scans"));
     QuerySet* q = add_set(set->name, "--scans");
-    for (const GroundTruthScan& g : set->scans) {
+    for (const workflow::GroundTruthScan& g : set->scans) {
       q->queries.push_back({g.scan, g.T_world_base, [set, g, lut] {
-                              return assemble_scan_cloud(
+                              return workflow::assemble_scan_cloud(
                                   set->pcap(g), config::read_mount_yaml(set->mount(g)), lut);
                             }});
     }
   }
   if (!o.query.clouds.empty()) {
-    QuerySet* q = add_set(query_set_name(o.query, o.query_name), "--query-clouds");
-    const CloudFormat format = parse_cloud_format(o.format.cloud_format);
-    for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
+    QuerySet* q = add_set(workflow::query_set_name(o.query, o.query_name), "--query-clouds");
+    const workflow::CloudFormat format = workflow::parse_cloud_format(o.format.cloud_format);
+    for (const workflow::PosedCloudFile& c :
+         workflow::list_posed_clouds(o.query, o.format, "query-")) {
       q->queries.push_back(
-          {static_cast<int>(c.frame), c.T_world_sensor, posed_cloud_loader(c, format)});
+          {static_cast<int>(c.frame), c.T_world_sensor, workflow::posed_cloud_loader(c, format)});
     }
   }
   if (sets.empty()) throw EvalInputError("give --scans and/or --query-clouds with --query-poses");
@@ -294,9 +297,9 @@ void run(const Options& o) {
   }
   if (!map_from_clouds) {
     const fs::path map_dir(o.map);
-    require_file(map_dir / "drive.pcap", "--map");
-    require_file(map_dir / "trajectory.tum", "--map");
-    require_file(map_dir / "mount.yaml", "--map");
+    workflow::require_file(map_dir / "drive.pcap", "--map");
+    workflow::require_file(map_dir / "trajectory.tum", "--map");
+    workflow::require_file(map_dir / "mount.yaml", "--map");
   }
   std::vector<DescriptorRun> runs;
   {
@@ -318,7 +321,7 @@ void run(const Options& o) {
   if (runs.empty()) throw EvalInputError("--descriptors: no descriptor named");
   std::optional<calib::IntensityLut> lut;
   if (!o.intensity.empty()) {
-    require_file(o.intensity, "--intensity");
+    workflow::require_file(o.intensity, "--intensity");
     lut = config::read_intensity_lut(o.intensity);
   }
   for (const DescriptorRun& r : runs) {
@@ -402,7 +405,7 @@ void run(const Options& o) {
       const Query& g = set.queries[k];
       std::fprintf(stderr, "\reval-descriptors: %s scan %zu/%zu", set.name.c_str(), k + 1,
                    set.queries.size());
-      const ScanCloud scan = g.load();
+      const workflow::ScanCloud scan = g.load();
       if (!scan.report.ok()) ++flagged_scans;
       localizer::prepare_cloud(scan.cloud, scan.intensity_calibrated, scan.viewpoint, features,
                                pool, prepared);

@@ -26,10 +26,10 @@
 #include "report/bar_chart.hpp"
 #include "report/line_plot.hpp"
 #include "tools/commands.hpp"
-#include "tools/localize_setup.hpp"
-#include "tools/map_inputs.hpp"
-#include "tools/posed_clouds.hpp"
+#include "tools/localize_options.hpp"
+#include "tools/posed_cloud_options.hpp"
 #include "tools/replay_options.hpp"
+#include "workflow/map_inputs.hpp"
 
 namespace ishot::tools {
 
@@ -40,8 +40,9 @@ namespace fs = std::filesystem;
 struct Options {
   std::string db, model, intensity, out;
   std::vector<std::string> scans;
-  PosedCloudOptions query;  // --query-clouds, --query-poses, --query-frame-ids, --query-only
-  CloudFormatOptions format;
+  workflow::PosedCloudOptions
+      query;  // --query-clouds, --query-poses, --query-frame-ids, --query-only
+  workflow::CloudFormatOptions format;
   std::string query_name;  // the cloud queries' set key (default: the folder's name)
   double success_radius_m = 3.0;
   uint64_t seed = 1;
@@ -106,7 +107,7 @@ struct Query {
   std::string set;
   int scan = 0;  // the scan's number in its set, or the cloud's frame number
   Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
-  std::function<ScanCloud()> load;
+  std::function<workflow::ScanCloud()> load;
 };
 
 struct ScanResult {
@@ -279,54 +280,58 @@ void run(const Options& o) {
   for (const std::string& p : o.pipelines) {
     if (std::find_if(kPipelines.begin(), kPipelines.end(), [&](const char* k) { return p == k; }) ==
         kPipelines.end()) {
-      throw ToolInputError("--pipelines: unknown pipeline \"" + p +
-                           "\" (ishot-voting, shot-global, gestalt-voting, delight)");
+      throw workflow::InputError("--pipelines: unknown pipeline \"" + p +
+                                 "\" (ishot-voting, shot-global, gestalt-voting, delight)");
     }
     if (std::find(pipelines.begin(), pipelines.end(), p) != pipelines.end()) {
-      throw ToolInputError("--pipelines: " + p + " given twice");
+      throw workflow::InputError("--pipelines: " + p + " given twice");
     }
     pipelines.push_back(p);
   }
-  if (pipelines.empty()) throw ToolInputError("--pipelines: give at least one");
-  if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
-  if (!(o.success_radius_m > 0.0)) throw ToolInputError("--success-radius-m must be > 0");
+  if (pipelines.empty()) throw workflow::InputError("--pipelines: give at least one");
+  if (o.threads < 1 || o.threads > 256) throw workflow::InputError("--threads must be 1..256");
+  if (!(o.success_radius_m > 0.0)) throw workflow::InputError("--success-radius-m must be > 0");
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-evl", -1});
   localizer::LocalizerConfig config = o.localize.config;
   config.seed = o.seed;
   localizer::VoterConfig voter_config;
   voter_config.xi = o.localize.xi;
-  LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
-  const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+  workflow::LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
+  const std::optional<calib::IntensityLut> lut =
+      workflow::read_lut_for(setup.features, o.intensity);
   if (o.scans.empty() && o.query.clouds.empty()) {
-    throw ToolInputError("give --scans DIR... and/or --query-clouds DIR with --query-poses FILE");
+    throw workflow::InputError(
+        "give --scans DIR... and/or --query-clouds DIR with --query-poses FILE");
   }
   std::vector<std::string> sets;  // set keys, in the order given
   const auto add_set = [&sets](const std::string& name, const std::string& option) {
     if (std::find(sets.begin(), sets.end(), name) != sets.end()) {
-      throw ToolInputError(option + ": two sets named " + name +
-                           " (the folder name is the result key)");
+      throw workflow::InputError(option + ": two sets named " + name +
+                                 " (the folder name is the result key)");
     }
     sets.push_back(name);
   };
   std::vector<Query> queries;
   for (const std::string& s : o.scans) {
-    const auto set = std::make_shared<const ScanSet>(read_scan_set(s, "--scans"));
+    const auto set =
+        std::make_shared<const workflow::ScanSet>(workflow::read_scan_set(s, "--scans"));
     add_set(set->name, "--scans");
-    for (const GroundTruthScan& g : set->scans) {
+    for (const workflow::GroundTruthScan& g : set->scans) {
       queries.push_back({set->name, g.scan, g.T_world_base, [set, g, &lut] {
-                           return assemble_scan_cloud(set->pcap(g),
-                                                      config::read_mount_yaml(set->mount(g)),
-                                                      lut ? &*lut : nullptr);
+                           return workflow::assemble_scan_cloud(
+                               set->pcap(g), config::read_mount_yaml(set->mount(g)),
+                               lut ? &*lut : nullptr);
                          }});
     }
   }
   if (!o.query.clouds.empty()) {
-    if (lut) throw ToolInputError("--intensity applies to recordings, not --query-clouds");
-    add_set(query_set_name(o.query, o.query_name), "--query-clouds");
-    const CloudFormat format = parse_cloud_format(o.format.cloud_format);
-    for (const PosedCloudFile& c : list_posed_clouds(o.query, o.format, "query-")) {
+    if (lut) throw workflow::InputError("--intensity applies to recordings, not --query-clouds");
+    add_set(workflow::query_set_name(o.query, o.query_name), "--query-clouds");
+    const workflow::CloudFormat format = workflow::parse_cloud_format(o.format.cloud_format);
+    for (const workflow::PosedCloudFile& c :
+         workflow::list_posed_clouds(o.query, o.format, "query-")) {
       queries.push_back({sets.back(), static_cast<int>(c.frame), c.T_world_sensor,
-                         posed_cloud_loader(c, format)});
+                         workflow::posed_cloud_loader(c, format)});
     }
   }
   std::unique_ptr<NearestPlacesVoter> nearest;
@@ -372,7 +377,7 @@ void run(const Options& o) {
   std::vector<ScanResult> results;
   for (std::size_t k = 0; k < queries.size(); ++k) {
     const Query& g = queries[k];
-    const ScanCloud scan = g.load();
+    const workflow::ScanCloud scan = g.load();
     const double covered = coverage.of(scan.cloud, scan.viewpoint, g.T_world_base);
     if (want_delight && !delight) {
       // The places' descriptors are centred on their sensor position: the map's place pose

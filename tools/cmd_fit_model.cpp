@@ -12,8 +12,8 @@
 #include "localizer/voting/voting_model_yaml.hpp"
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
-#include "tools/localize_setup.hpp"
-#include "tools/map_inputs.hpp"
+#include "tools/localize_options.hpp"
+#include "workflow/map_inputs.hpp"
 
 namespace ishot::tools {
 
@@ -26,21 +26,22 @@ struct Options {
 };
 
 void run(const Options& o) {
-  std::vector<ScanSet> sets;
-  for (const std::string& s : o.scans) sets.push_back(read_scan_set(s, "--scans"));
-  if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
+  std::vector<workflow::ScanSet> sets;
+  for (const std::string& s : o.scans) sets.push_back(workflow::read_scan_set(s, "--scans"));
+  if (o.threads < 1 || o.threads > 256) throw workflow::InputError("--threads must be 1..256");
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-fit", -1});
-  LocalizeSetup setup(o.db, "", localizer::LocalizerConfig{}, pool.size());
-  const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+  workflow::LocalizeSetup setup(o.db, "", localizer::LocalizerConfig{}, pool.size());
+  const std::optional<calib::IntensityLut> lut =
+      workflow::read_lut_for(setup.features, o.intensity);
   const localizer::PlaceDbView& db = setup.db.view();
   std::vector<localizer::TrainingVote> training;
   std::vector<localizer::PlaceVote> votes;
   std::size_t scans = 0, total = 0;
-  for (const ScanSet& set : sets) total += set.scans.size();
-  for (const ScanSet& set : sets) {
-    for (const GroundTruthScan& g : set.scans) {
-      const ScanCloud scan = assemble_scan_cloud(set.pcap(g), config::read_mount_yaml(set.mount(g)),
-                                                 lut ? &*lut : nullptr);
+  for (const workflow::ScanSet& set : sets) total += set.scans.size();
+  for (const workflow::ScanSet& set : sets) {
+    for (const workflow::GroundTruthScan& g : set.scans) {
+      const workflow::ScanCloud scan = workflow::assemble_scan_cloud(
+          set.pcap(g), config::read_mount_yaml(set.mount(g)), lut ? &*lut : nullptr);
       setup.localizer->vote_all(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool, votes);
       for (const localizer::PlaceVote& v : votes) {
         training.push_back(

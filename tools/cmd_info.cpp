@@ -5,6 +5,7 @@
 
 #include "tools/commands.hpp"
 #include "tools/replay_options.hpp"
+#include "workflow/reports.hpp"
 
 namespace ishot::tools {
 namespace {
@@ -49,37 +50,6 @@ void print_text(const ReplayOptions& o, const driver::CaptureSummary& s) {
     std::printf("warning          the capture file ends inside a record (truncated)\n");
 }
 
-void print_json(const driver::CaptureSummary& s) {
-  std::printf(
-      "{\"packets\": {\"lidar\": %llu, \"position\": %llu, \"encoder\": %llu, \"other\": %llu, "
-      "\"malformed\": %llu}, \"sensor_model\": %s, \"product_id\": %u, \"product_id_agrees\": %s, "
-      "\"model_reason\": %s, \"return_mode\": %s, \"rpm\": %.3f, \"rotations\": %.3f, \"frames\": "
-      "%llu, "
-      "\"duration_s\": %.6f, \"gaps\": {\"lost_packets\": %llu, \"gaps\": %llu, \"reordered\": "
-      "%llu, "
-      "\"duplicates\": %llu}, \"gprmc_valid\": %llu, \"encoder\": {\"accepted\": %llu, "
-      "\"counts_per_rev\": %u, \"mount_rotations\": %.4f, \"gaps\": %llu, \"missing_sequences\": "
-      "%llu}, "
-      "\"file_truncated\": %s}\n",
-      static_cast<unsigned long long>(s.lidar_packets),
-      static_cast<unsigned long long>(s.position_packets),
-      static_cast<unsigned long long>(s.encoder_packets),
-      static_cast<unsigned long long>(s.other_packets + s.pcap.non_udp),
-      static_cast<unsigned long long>(s.malformed_packets + s.pcap.malformed + s.pcap.truncated),
-      json_string(std::string(to_string(s.model.model))).c_str(), s.product_id,
-      s.model.product_id_agrees ? "true" : "false", json_string(s.model.reason).c_str(),
-      json_string(s.return_mode).c_str(), s.rpm, s.rpm / 60.0 * s.duration_s(),
-      static_cast<unsigned long long>(s.frames), s.duration_s(),
-      static_cast<unsigned long long>(s.lost_packets), static_cast<unsigned long long>(s.gaps),
-      static_cast<unsigned long long>(s.reordered_dropped),
-      static_cast<unsigned long long>(s.duplicates_dropped),
-      static_cast<unsigned long long>(s.gprmc_valid),
-      static_cast<unsigned long long>(s.encoder.accepted), s.encoder_counts_per_rev,
-      s.mount_rotations, static_cast<unsigned long long>(s.encoder.gaps),
-      static_cast<unsigned long long>(s.encoder.missing_sequences),
-      s.pcap.file_truncated ? "true" : "false");
-}
-
 }  // namespace
 
 void add_info_command(CLI::App& app) {
@@ -94,7 +64,7 @@ void add_info_command(CLI::App& app) {
     driver::CaptureReplay replay(options->capture, options->to_config());
     const driver::CaptureSummary summary = replay.run({});
     if (*json)
-      print_json(summary);
+      std::puts(workflow::capture_summary_json(summary).c_str());
     else
       print_text(*options, summary);
   });

@@ -10,11 +10,11 @@
 
 #include "config/mount_yaml.hpp"
 #include "platform/worker_pool.hpp"
-#include "tools/cloud_files.hpp"
 #include "tools/commands.hpp"
-#include "tools/localize_setup.hpp"
-#include "tools/map_inputs.hpp"
-#include "tools/replay_options.hpp"
+#include "tools/localize_options.hpp"
+#include "workflow/cloud_files.hpp"
+#include "workflow/map_inputs.hpp"
+#include "workflow/reports.hpp"
 
 namespace ishot::tools {
 
@@ -30,80 +30,49 @@ struct Options {
   bool json = false;
 };
 
-std::string number(double v) {
-  char text[40];
-  std::snprintf(text, sizeof text, "%.17g", v);  // round-trips: replays compare bit for bit
-  return text;
-}
-
 void run(const Options& o) {
   if (o.scan.empty() == o.cloud.empty()) {
-    throw ToolInputError("give either SCAN.pcap or --cloud FILE");
+    throw workflow::InputError("give either SCAN.pcap or --cloud FILE");
   }
-  if (o.threads < 1 || o.threads > 256) throw ToolInputError("--threads must be 1..256");
+  if (o.threads < 1 || o.threads > 256) throw workflow::InputError("--threads must be 1..256");
   localizer::LocalizerConfig config = o.localize.config;
   config.seed = o.seed;
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-loc", -1});
   localizer::VoterConfig voter_config;
   voter_config.xi = o.localize.xi;
-  LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
-  const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, o.intensity);
+  workflow::LocalizeSetup setup(o.db, o.model, config, pool.size(), voter_config);
+  const std::optional<calib::IntensityLut> lut =
+      workflow::read_lut_for(setup.features, o.intensity);
 
-  ScanCloud scan;
+  workflow::ScanCloud scan;
   if (!o.scan.empty()) {
-    require_file(o.scan, "SCAN");
+    workflow::require_file(o.scan, "SCAN");
     fs::path mount = o.mount;
     if (mount.empty()) {  // scan_NNN.mount.yaml beside the scan, else the folder's mount.yaml
       const fs::path own = fs::path(o.scan).replace_extension(".mount.yaml");
       mount = fs::is_regular_file(own) ? own : fs::path(o.scan).parent_path() / "mount.yaml";
     }
-    require_file(mount, "--mount (or a mount.yaml beside the scan)");
-    scan = assemble_scan_cloud(o.scan, config::read_mount_yaml(mount), lut ? &*lut : nullptr);
+    workflow::require_file(mount, "--mount (or a mount.yaml beside the scan)");
+    scan = workflow::assemble_scan_cloud(o.scan, config::read_mount_yaml(mount),
+                                         lut ? &*lut : nullptr);
     if (!scan.report.ok()) {
       std::fprintf(stderr, "localize: warning: the scan is flagged:\n%s\n",
                    scan.report.summary().c_str());
     }
   } else {
-    require_file(o.cloud, "--cloud");
-    if (lut) throw ToolInputError("--intensity applies to recordings (per-beam LUT), not --cloud");
-    scan.cloud = read_cloud(o.cloud, parse_cloud_format(o.cloud_format));
+    workflow::require_file(o.cloud, "--cloud");
+    if (lut)
+      throw workflow::InputError("--intensity applies to recordings (per-beam LUT), not --cloud");
+    scan.cloud = workflow::read_cloud(o.cloud, workflow::parse_cloud_format(o.cloud_format));
     scan.viewpoint = Eigen::Vector3f::Zero();  // a cloud file is in its sensor's frame
   }
   const localizer::LocalizeResult r =
       setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
-  const Eigen::Vector3d t = r.T_map_base.translation();
-  const Eigen::Quaterniond q(r.T_map_base.linear());
   if (o.json) {
-    std::string j = "{\"success\": " + std::string(r.success ? "true" : "false");
-    j += ", \"status\": " + json_string(localizer::to_string(r.status));
-    j += ", \"pose\": [" + number(t.x()) + ", " + number(t.y()) + ", " + number(t.z()) + ", " +
-         number(q.x()) + ", " + number(q.y()) + ", " + number(q.z()) + ", " + number(q.w()) + "]";
-    j += ", \"place_id\": " + std::to_string(r.place_id);
-    j += ", \"probability\": " + number(r.probability);
-    j += ", \"icp_residual\": " + number(r.icp_residual_m2);
-    j += ", \"icp_fitness\": " + number(r.icp_fitness_m2);
-    j += ", \"inlier_ratio\": " + number(r.icp_inlier_ratio);
-    j += ", \"free_space_violation\": " + number(r.free_space_violation);
-    j += ", \"keypoints\": " + std::to_string(r.keypoints);
-    j += ", \"described\": " + std::to_string(r.described);
-    j += ", \"decided\": " + std::string(r.decided ? "true" : "false");
-    j += ", \"candidates_tried\": " + std::to_string(r.candidates_tried);
-    j += ", \"dense_fallback\": " + std::string(r.dense_fallback ? "true" : "false");
-    j += ", \"searched\": " + std::string(r.searched ? "true" : "false");
-    j += ", \"budget_exhausted\": " + std::string(r.budget_exhausted ? "true" : "false");
-    const localizer::Refusals& f = r.refused;
-    j += ", \"refused\": {\"no_start\": " + std::to_string(f.no_start) +
-         ", \"probe\": " + std::to_string(f.probe) + ", \"icp\": " + std::to_string(f.icp) +
-         ", \"residual\": " + std::to_string(f.residual) +
-         ", \"degenerate\": " + std::to_string(f.degenerate) +
-         ", \"free_space\": " + std::to_string(f.free_space) + "}";
-    const auto& m = r.time_ms;
-    j += ", \"time_ms\": {\"prepare\": " + number(m.prepare) +
-         ", \"describe\": " + number(m.describe) + ", \"match\": " + number(m.match) +
-         ", \"vote\": " + number(m.vote) + ", \"verify\": " + number(m.verify) +
-         ", \"icp\": " + number(m.icp) + ", \"total\": " + number(m.total) + "}}\n";
-    std::fputs(j.c_str(), stdout);
+    std::puts(workflow::localize_result_json(r).c_str());
   } else {
+    const Eigen::Vector3d t = r.T_map_base.translation();
+    const Eigen::Quaterniond q(r.T_map_base.linear());
     std::printf(
         "%s: place %u (p = %.3f), pose x %.3f y %.3f z %.3f m, q (%.4f %.4f %.4f %.4f), "
         "ICP residual %.4f m^2, fitness %.3f m^2; %d/%d keypoints described, %d "

@@ -18,8 +18,8 @@
 #include "runtime/pose_output.hpp"
 #include "runtime/supervisor.hpp"
 #include "tools/commands.hpp"
-#include "tools/localize_setup.hpp"
-#include "tools/map_inputs.hpp"
+#include "tools/localize_options.hpp"
+#include "workflow/map_inputs.hpp"
 
 namespace ishot::tools {
 namespace {
@@ -46,7 +46,7 @@ constexpr int kBadInput = 2;
 config::VehicleConfig load_config(const Options& o) {
   config::VehicleConfig c;
   if (!o.config.empty()) {
-    require_file(o.config, "--config");
+    workflow::require_file(o.config, "--config");
     c = config::read_vehicle_yaml(o.config);
   }
   if (!o.db.empty()) c.map.db = o.db;
@@ -63,7 +63,7 @@ config::VehicleConfig load_config(const Options& o) {
             .string();
   }
   if (c.map.db.empty() || c.map.mount.empty()) {
-    throw ToolInputError(
+    throw workflow::InputError(
         "no map: give --config vehicle.yaml (map.db, map.mount) or --db and --mount");
   }
   config::validate(c);
@@ -74,7 +74,7 @@ int run_pipeline(const Options& o, bool live) {
   // Before any thread exists, so every thread inherits the blocked mask.
   const platform::BlockedStopSignals signals;
   const config::VehicleConfig c = load_config(o);
-  require_file(c.map.mount, "map.mount");
+  workflow::require_file(c.map.mount, "map.mount");
   const calib::MountModel mount = config::read_mount_yaml(c.map.mount);
 
   std::unique_ptr<runtime::DatagramSource> source;
@@ -82,7 +82,8 @@ int run_pipeline(const Options& o, bool live) {
   driver::SensorCalibration calibration;
   if (live) {
     const auto parsed = driver::parse_sensor_model(c.sensor.sensor_model);
-    if (!parsed) throw ToolInputError("sensor.model '" + c.sensor.sensor_model + "' is unknown");
+    if (!parsed)
+      throw workflow::InputError("sensor.model '" + c.sensor.sensor_model + "' is unknown");
     model = *parsed;
     calibration = c.sensor.calibration.empty() ? driver::builtin_calibration(model)
                                                : driver::load_calibration(c.sensor.calibration);
@@ -91,7 +92,7 @@ int run_pipeline(const Options& o, bool live) {
                                                         c.sensor.receive_buffer_bytes);
     source = std::move(udp);
   } else {
-    require_file(o.recording, "RECORDING");
+    workflow::require_file(o.recording, "RECORDING");
     // The model and calibration as the offline assembler decides them, so that a fast replay
     // localizes bit for bit like `ishot localize`.
     driver::CaptureReplayConfig probe_config;
@@ -104,9 +105,10 @@ int run_pipeline(const Options& o, bool live) {
     source = std::make_unique<runtime::PcapSource>(o.recording, o.realtime);
   }
 
-  LocalizeSetup setup(c.map.db, c.map.model, runtime::localizer_config(c), c.threads.workers,
-                      runtime::voter_config(c));
-  const std::optional<calib::IntensityLut> lut = read_lut_for(setup.features, c.map.intensity);
+  workflow::LocalizeSetup setup(c.map.db, c.map.model, runtime::localizer_config(c),
+                                c.threads.workers, runtime::voter_config(c));
+  const std::optional<calib::IntensityLut> lut =
+      workflow::read_lut_for(setup.features, c.map.intensity);
 
   runtime::PipelineSetup ps;
   ps.mount = &mount;

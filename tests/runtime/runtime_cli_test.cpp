@@ -7,6 +7,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdlib>
@@ -117,8 +118,11 @@ TEST_F(RuntimeCli, FastReplayLocalizesBitForBitAsLocalize) {
     const std::vector<std::string> poses = lines_with(replay.out, "\"scan\": ");
     // One complete scan (the recording's 2.3 turns hold two and a bit); the rest is counted.
     ASSERT_EQ(poses.size(), 1u) << replay.out;
+    // Parsed, both print numbers that read back to the same double: bit for bit.
+    const nlohmann::json live = nlohmann::json::parse(poses[0]);
+    const nlohmann::json ref = nlohmann::json::parse(offline.out);
     for (const char* key : {"success", "pose", "place_id", "probability", "icp_residual"}) {
-      EXPECT_EQ(json_field(poses[0], key), json_field(offline.out, key)) << key;
+      EXPECT_EQ(live[key], ref[key]) << key;
     }
     const std::vector<std::string> exit = lines_with(replay.out, "\"health\": \"exit\"");
     ASSERT_EQ(exit.size(), 1u) << replay.out;
@@ -284,7 +288,8 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
     EXPECT_EQ(json_field(poses[k], "success"), "true");
     // Not the place id: places overlap, and a neighbour of the offline one may win the vote.
     const std::vector<double> live = numbers(json_field(poses[k], "pose"));
-    const std::vector<double> ref = numbers(json_field(offline.out, "pose"));
+    const std::vector<double> ref =
+        nlohmann::json::parse(offline.out)["pose"].get<std::vector<double>>();
     ASSERT_EQ(live.size(), 7u);
     ASSERT_EQ(ref.size(), 7u);
     // Live the LiDAR clock is anchored on the first packet's receive stamp, the encoder's on

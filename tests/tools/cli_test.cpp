@@ -1,5 +1,6 @@
 // The `ishot` executable as a user runs it: exit codes, --help, JSON and files written.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <cstdlib>
@@ -41,12 +42,14 @@ TEST_F(Cli, InfoJsonOnTheRealVlp16Capture) {
   ISHOT_SHARED_FILE(pcap, "real/veloview-vlp16/vlp-16-test-90deg-1-50-frames.pcap");
   const CommandResult r = run("info --json " + pcap.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("\"lidar\": 1902"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"position\": 367"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"sensor_model\": \"vlp16\""), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"product_id_agrees\": false"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"frames\": 52"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"lost_packets\": 0"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["packets"]["lidar"], 1902) << r.out;
+  EXPECT_EQ(j["packets"]["position"], 367) << r.out;
+  EXPECT_EQ(j["sensor_model"], "vlp16") << r.out;
+  EXPECT_EQ(j["product_id_agrees"], false) << r.out;
+  EXPECT_EQ(j["frames"], 52) << r.out;
+  EXPECT_EQ(j["gaps"]["lost_packets"], 0) << r.out;
+  EXPECT_NEAR(j["rpm"].get<double>(), 1199.4, 0.1) << r.out;
 }
 
 TEST_F(Cli, DecodeWritesOneFilePerRotation) {

@@ -3,6 +3,7 @@
 // (--json: success near the ground truth) -> eval-localization (--json schema, scans.csv and the
 // profile.png header). Bad input exits with code 2 and a message naming the problem.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
@@ -124,9 +125,10 @@ TEST_F(LocalizeCli, BuildMapFitModelAndLocalizeAGatorScanNearTheGroundTruth) {
       run_ishot("localize " + common() + " --json " + (gator / "scan_000.pcap").string());
   std::printf("%s", r.out.c_str());
   ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.out << *log_;
-  const bool success = r.out.find("\"success\": true") != std::string::npos;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const bool success = j["success"].get<bool>();
   EXPECT_EQ(success, r.exit_code == 0) << r.out;
-  const std::vector<double> pose = json_array(r.out, "pose");
+  const std::vector<double> pose = j["pose"].get<std::vector<double>>();
   ASSERT_EQ(pose.size(), 7u) << r.out;
   // Ground truth of the gator scan.
   std::ifstream gt(gator / "ground_truth.csv");
@@ -141,16 +143,16 @@ TEST_F(LocalizeCli, BuildMapFitModelAndLocalizeAGatorScanNearTheGroundTruth) {
   if (success) {
     EXPECT_LT(error_m, 0.5) << r.out;
   }
-  EXPECT_GE(json_number(r.out, "probability"), 0.0);
-  EXPECT_LE(json_number(r.out, "probability"), 1.0);
-  EXPECT_GT(json_number(r.out, "keypoints"), 0.0);
+  EXPECT_GE(j["probability"].get<double>(), 0.0);
+  EXPECT_LE(j["probability"].get<double>(), 1.0);
+  EXPECT_GT(j["keypoints"].get<int>(), 0);
   for (const char* stage : {"prepare", "describe", "match", "vote", "verify", "icp", "total"}) {
-    EXPECT_GE(json_number(r.out, stage), 0.0) << stage;
+    EXPECT_GE(j["time_ms"][stage].get<double>(), 0.0) << stage;
   }
   // Determinism through the CLI: the same seed prints the same pose.
   const CommandResult again =
       run_ishot("localize " + common() + " --json " + (gator / "scan_000.pcap").string());
-  EXPECT_EQ(json_array(again.out, "pose"), pose);
+  EXPECT_EQ(nlohmann::json::parse(again.out)["pose"].get<std::vector<double>>(), pose);
 }
 
 TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {

@@ -5,6 +5,7 @@
 // settings were chosen (docs/results.md), no wrong pose, the coverage bins, and that the
 // off-route queries (coverage < 70 %) are localized at all.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -117,15 +118,13 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
   EXPECT_NE(text.out.find("refused by: no start "), std::string::npos) << text.out;
   const CommandResult js = run_ishot("localize --json" + query);
   EXPECT_EQ(js.exit_code, 1) << js.out;
-  const auto count = [&](const std::string& key) {
-    const std::size_t at = js.out.find("\"" + key + "\": ");
-    EXPECT_NE(at, std::string::npos) << key << "\n" << js.out;
-    return at == std::string::npos ? -1 : std::stoi(js.out.substr(at + key.size() + 4));
-  };
-  const int refusals = count("no_start") + count("probe") + count("icp") + count("residual") +
-                       count("degenerate") + count("free_space");
-  EXPECT_GT(count("candidates_tried"), 0);
-  EXPECT_EQ(refusals, count("candidates_tried")) << js.out;
+  const nlohmann::json parsed = nlohmann::json::parse(js.out);
+  const nlohmann::json& f = parsed["refused"];
+  const int refusals = f["no_start"].get<int>() + f["probe"].get<int>() + f["icp"].get<int>() +
+                       f["residual"].get<int>() + f["degenerate"].get<int>() +
+                       f["free_space"].get<int>();
+  EXPECT_GT(parsed["candidates_tried"].get<int>(), 0);
+  EXPECT_EQ(refusals, parsed["candidates_tried"].get<int>()) << js.out;
 }
 
 TEST(RealLocalizeCli, QueryOptionsRefuseBadInput) {

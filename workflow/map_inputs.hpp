@@ -2,7 +2,7 @@
 // Inputs shared by the map and evaluation subcommands (eval-descriptors, build-map, fit-model,
 // localize, eval-localization): a scan set's ground truth, the mapping drive assembled in the
 // world frame and cut into places (paper Sec. III-B), and a static scan assembled in its base
-// frame, both with raw and (given a LUT) calibrated intensity. Setup errors throw ToolInputError
+// frame, both with raw and (given a LUT) calibrated intensity. Setup errors throw InputError
 // (the commands map it to exit code 2) or the readers' own typed errors.
 #include <cstdint>
 #include <filesystem>
@@ -21,9 +21,9 @@
 #include "localizer/places/place_cut.hpp"
 #include "pipeline/scan_assembler.hpp"
 
-namespace ishot::tools {
+namespace ishot::workflow {
 
-class ToolInputError : public std::runtime_error {
+class InputError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -82,4 +82,4 @@ struct ScanCloud {
                                             const calib::MountModel& mount,
                                             const calib::IntensityLut* lut);
 
-}  // namespace ishot::tools
+}  // namespace ishot::workflow

@@ -1,4 +1,4 @@
-#include "tools/cloud_files.hpp"
+#include "workflow/cloud_files.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,16 +7,16 @@
 #include <fstream>
 #include <sstream>
 
-#include "tools/map_inputs.hpp"
+#include "workflow/map_inputs.hpp"
 
-namespace ishot::tools {
+namespace ishot::workflow {
 
 namespace fs = std::filesystem;
 
 namespace {
 
 [[noreturn]] void fail(const fs::path& path, const std::string& what) {
-  throw ToolInputError(path.string() + ": " + what);
+  throw InputError(path.string() + ": " + what);
 }
 
 std::string read_bytes(const fs::path& path) {
@@ -189,13 +189,13 @@ CloudFormat parse_cloud_format(const std::string& name) {
   if (name == "kitti") return CloudFormat::kKitti;
   if (name == "pcd") return CloudFormat::kPcd;
   if (name == "ply") return CloudFormat::kPly;
-  throw ToolInputError("--cloud-format " + name + ": expected kitti, pcd or ply");
+  throw InputError("--cloud-format " + name + ": expected kitti, pcd or ply");
 }
 
 PoseFormat parse_pose_format(const std::string& name) {
   if (name == "kitti") return PoseFormat::kKitti;
   if (name == "tum") return PoseFormat::kTum;
-  throw ToolInputError("--pose-format " + name + ": expected kitti or tum");
+  throw InputError("--pose-format " + name + ": expected kitti or tum");
 }
 
 const char* cloud_extension(CloudFormat format) {
@@ -287,7 +287,7 @@ Eigen::Isometry3d read_kitti_calib(const fs::path& path) {
 }
 
 std::vector<fs::path> list_clouds(const fs::path& dir, CloudFormat format) {
-  if (!fs::is_directory(dir)) throw ToolInputError("--clouds " + dir.string() + ": not a folder");
+  if (!fs::is_directory(dir)) throw InputError("--clouds " + dir.string() + ": not a folder");
   std::vector<fs::path> out;
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.is_regular_file() && e.path().extension() == cloud_extension(format)) {
@@ -296,10 +296,10 @@ std::vector<fs::path> list_clouds(const fs::path& dir, CloudFormat format) {
   }
   std::sort(out.begin(), out.end());
   if (out.empty()) {
-    throw ToolInputError("--clouds " + dir.string() + ": no " +
-                         std::string(cloud_extension(format)) + " files");
+    throw InputError("--clouds " + dir.string() + ": no " + std::string(cloud_extension(format)) +
+                     " files");
   }
   return out;
 }
 
-}  // namespace ishot::tools
+}  // namespace ishot::workflow

@@ -1,4 +1,4 @@
-#include "tools/map_inputs.hpp"
+#include "workflow/map_inputs.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,22 +8,22 @@
 
 #include "platform/clock.hpp"
 
-namespace ishot::tools {
+namespace ishot::workflow {
 
 namespace fs = std::filesystem;
 
 void require_file(const fs::path& path, const std::string& what) {
   if (!fs::is_regular_file(path)) {
-    throw ToolInputError(what + ": " + path.string() + " does not exist (or is not a file)");
+    throw InputError(what + ": " + path.string() + " does not exist (or is not a file)");
   }
 }
 
 std::vector<GroundTruthScan> read_ground_truth(const fs::path& path) {
   std::ifstream in(path);
-  if (!in) throw ToolInputError(path.string() + ": cannot open");
+  if (!in) throw InputError(path.string() + ": cannot open");
   std::string line;
   if (!std::getline(in, line) || line != "scan,x,y,z,qx,qy,qz,qw") {
-    throw ToolInputError(path.string() + ": the first line must be scan,x,y,z,qx,qy,qz,qw");
+    throw InputError(path.string() + ": the first line must be scan,x,y,z,qx,qy,qz,qw");
   }
   std::vector<GroundTruthScan> out;
   for (int number = 2; std::getline(in, line); ++number) {
@@ -35,13 +35,13 @@ std::vector<GroundTruthScan> read_ground_truth(const fs::path& path) {
     std::string rest;
     if (!(fields >> g.scan >> x >> y >> z >> qx >> qy >> qz >> qw) || (fields >> rest) ||
         g.scan < 0) {
-      throw ToolInputError(path.string() + ":" + std::to_string(number) +
-                           ": expected scan,x,y,z,qx,qy,qz,qw with scan >= 0");
+      throw InputError(path.string() + ":" + std::to_string(number) +
+                       ": expected scan,x,y,z,qx,qy,qz,qw with scan >= 0");
     }
     const Eigen::Quaterniond q(qw, qx, qy, qz);
     if (!std::isfinite(x + y + z) || !(std::abs(q.norm() - 1.0) < 1e-3)) {
-      throw ToolInputError(path.string() + ":" + std::to_string(number) +
-                           ": non-finite position or a quaternion that is not unit");
+      throw InputError(path.string() + ":" + std::to_string(number) +
+                       ": non-finite position or a quaternion that is not unit");
     }
     g.T_world_base.linear() = q.normalized().toRotationMatrix();
     g.T_world_base.translation() = Eigen::Vector3d(x, y, z);
@@ -74,7 +74,7 @@ ScanSet read_scan_set(const std::string& dir, const std::string& option) {
   require_file(set.dir / "ground_truth.csv", option);
   set.scans = read_ground_truth(set.dir / "ground_truth.csv");
   if (set.scans.empty()) {
-    throw ToolInputError(option + " " + dir + ": ground_truth.csv lists no scan (empty set)");
+    throw InputError(option + " " + dir + ": ground_truth.csv lists no scan (empty set)");
   }
   for (const auto& g : set.scans) {
     require_file(set.pcap(g), option + " " + dir);
@@ -138,4 +138,4 @@ ScanCloud assemble_scan_cloud(const fs::path& pcap, const calib::MountModel& mou
   return out;
 }
 
-}  // namespace ishot::tools
+}  // namespace ishot::workflow

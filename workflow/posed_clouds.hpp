@@ -5,7 +5,7 @@
 // file-name numbers), optionally narrowed to some frames. The options are the same for
 // `build-map` (--clouds, --poses, ...) and for the queries of `eval-localization` and
 // `eval-descriptors` (--query-clouds, --query-poses, ...); --cloud-format, --pose-format and
-// --kitti-calib are shared. Every problem throws ToolInputError naming the option.
+// --kitti-calib are shared. Every problem throws InputError naming the option.
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -13,16 +13,11 @@
 
 #include <Eigen/Geometry>
 
-#include "localizer/places/path_places.hpp"
-#include "localizer/places/place_cut.hpp"
-#include "tools/cloud_files.hpp"
-#include "tools/map_inputs.hpp"
+#include "workflow/cloud_files.hpp"
+#include "workflow/cloud_map.hpp"
+#include "workflow/map_inputs.hpp"
 
-namespace CLI {
-class App;
-}  // namespace CLI
-
-namespace ishot::tools {
+namespace ishot::workflow {
 
 struct PosedCloudOptions {
   std::string clouds, poses, frame_ids, only;  // prefixed options (see add_posed_cloud_options)
@@ -30,10 +25,6 @@ struct PosedCloudOptions {
 struct CloudFormatOptions {
   std::string cloud_format = "kitti", pose_format = "kitti", kitti_calib;
 };
-
-// `prefix` "" gives --clouds/--poses/--frame-ids/--only, "query-" gives --query-clouds/...
-void add_posed_cloud_options(CLI::App& cmd, PosedCloudOptions& o, const std::string& prefix);
-void add_cloud_format_options(CLI::App& cmd, CloudFormatOptions& o);
 
 struct PosedCloudFile {
   std::filesystem::path file;
@@ -48,13 +39,6 @@ struct PosedCloudFile {
                                                             const CloudFormatOptions& f,
                                                             const std::string& prefix);
 
-// One place of a cloud sequence's path plan (localizer::plan_path_places): the pose and time of
-// its centre cloud, the points of its member clouds in the world frame, each member cut first
-// at cut_range_m around its own sensor (0 = no cut). The id is left 0 for the caller.
-[[nodiscard]] localizer::Place read_path_place(const std::vector<PosedCloudFile>& clouds,
-                                               const localizer::PathPlace& plan, CloudFormat format,
-                                               float cut_range_m);
-
 // The query side (eval-localization, eval-descriptors): the set key of --query-clouds
 // (--query-name, else the folder's name, else "clouds"), and a loader of one cloud as a scan
 // (its sensor frame is the base frame, viewpoint at the origin).
@@ -62,10 +46,9 @@ struct PosedCloudFile {
 [[nodiscard]] std::function<ScanCloud()> posed_cloud_loader(const PosedCloudFile& c,
                                                             CloudFormat format);
 
-// ISHOT's intensity scale of a map made of these clouds (localizer::intensity_scale_from) over
-// the raw intensities of up to max_clouds of them, evenly spread (reading them is the cost).
-[[nodiscard]] float cloud_intensity_scale(const std::vector<PosedCloudFile>& clouds,
-                                          CloudFormat format, std::size_t max_clouds = 64);
+// The clouds as a sequence read from their files on demand (workflow/cloud_map.hpp).
+[[nodiscard]] CloudSequence file_sequence(const std::vector<PosedCloudFile>& clouds,
+                                          CloudFormat format, std::string source);
 
 // "0,94,198" or ranges "111-175,180": the frames listed. A range keeps the frames found in it;
 // a single number must be found (list_posed_clouds checks).
@@ -77,4 +60,4 @@ struct FrameSelection {
 [[nodiscard]] FrameSelection parse_frame_selection(const std::string& text,
                                                    const std::string& option);
 
-}  // namespace ishot::tools
+}  // namespace ishot::workflow

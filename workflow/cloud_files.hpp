@@ -5,7 +5,7 @@
 // float x y z and intensity/reflectance/scalar_intensity); poses as KITTI lines (12 values, the
 // 3x4 [R|t] row-major) or TUM lines (t x y z qx qy qz qw). A KITTI pose is cam0's: the LiDAR's
 // pose is P * Tr with Tr from calib.txt (`Tr: ` + 12 values). Every problem throws
-// ToolInputError naming the file (and line).
+// InputError naming the file (and line).
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -14,7 +14,7 @@
 
 #include "localizer/features/cloud.hpp"
 
-namespace ishot::tools {
+namespace ishot::workflow {
 
 enum class CloudFormat { kKitti, kPcd, kPly };
 enum class PoseFormat { kKitti, kTum };
@@ -39,4 +39,4 @@ struct FilePose {
 [[nodiscard]] std::vector<std::filesystem::path> list_clouds(const std::filesystem::path& dir,
                                                              CloudFormat format);
 
-}  // namespace ishot::tools
+}  // namespace ishot::workflow

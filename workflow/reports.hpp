@@ -1,0 +1,20 @@
+#pragma once
+// The JSON reports that the CLI prints (`ishot info --json`, `ishot localize --json`) and the
+// Python module returns as dicts: one definition each, so both say the same thing. Numbers are
+// written so that they parse back to the same double (poses compare bit for bit).
+#include <string>
+
+#include "driver/io/capture_replay.hpp"
+#include "localizer/localize/localizer.hpp"
+
+namespace ishot::workflow {
+
+// packets by kind, sensor model and why, return mode, rpm, rotations, frames, duration [s],
+// gaps, $GPRMC count, encoder samples and gaps, whether the file ends inside a record.
+[[nodiscard]] std::string capture_summary_json(const driver::CaptureSummary& s);
+
+// success, status, pose [x y z qx qy qz qw] (map frame, m), place, probability, the ICP and
+// acceptance measures, counts, refusals per gate and stage times [ms].
+[[nodiscard]] std::string localize_result_json(const localizer::LocalizeResult& r);
+
+}  // namespace ishot::workflow
