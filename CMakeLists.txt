@@ -16,8 +16,12 @@ option(ISHOT_TSAN "Build with ThreadSanitizer (the runtime's threads; not with I
 option(ISHOT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(ISHOT_BUILD_TESTS "Build the test suite" ON)
 option(ISHOT_BUILD_BENCH "Build the benchmarks" ON)
+option(ISHOT_PYTHON "Build the Python module (import ishot) when pybind11 and numpy are there" ON)
 set(ISHOT_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of the shared real data (real/, real-scans/); tests skip when absent")
+
+# The Python module links the static libraries into a shared object.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 include(cmake/IshotTarget.cmake)
 include(cmake/IshotVersion.cmake)
@@ -83,6 +87,9 @@ add_subdirectory(pipeline)
 add_subdirectory(runtime)
 add_subdirectory(workflow)
 add_subdirectory(tools)
+if(ISHOT_PYTHON)
+  add_subdirectory(python)
+endif()
 include(cmake/IshotPackage.cmake)
 
 if(ISHOT_BUILD_TESTS)

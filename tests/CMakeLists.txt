@@ -72,7 +72,31 @@ endif()
 # The CMake package from a clean install prefix. Not in the sanitizer or fuzz builds: their
 # libraries need the sanitizer runtime, which a consumer does not link.
 if(NOT ISHOT_SANITIZE AND NOT ISHOT_TSAN AND NOT ISHOT_FUZZ)
+  set(python_check)
+  if(TARGET ishot_python)
+    set(python_check ${ISHOT_PYTHON_EXECUTABLE} ${ISHOT_PYTHON_INSTALL_DIR})
+  endif()
   add_test(NAME Package.ConsumerBuildsAgainstACleanInstall
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/check.sh ${PROJECT_BINARY_DIR}
-                   ${PROJECT_BINARY_DIR}/package-check)
+                   ${PROJECT_BINARY_DIR}/package-check ${python_check})
+endif()
+
+# The Python module's tests (tests/python, pytest), one ctest per file: the build's module first
+# on the path, the build's `ishot` for the comparisons with the CLI.
+if(TARGET ishot_python)
+  execute_process(COMMAND ${ISHOT_PYTHON_EXECUTABLE} -c "import pytest" RESULT_VARIABLE has_pytest
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(has_pytest EQUAL 0)
+    file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+    foreach(test_file ${python_tests})
+      get_filename_component(name ${test_file} NAME_WE)
+      add_test(NAME Python.${name}
+               COMMAND ${ISHOT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${test_file})
+      set_tests_properties(Python.${name} PROPERTIES ENVIRONMENT
+        "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;ISHOT_BINARY_DIR=${PROJECT_BINARY_DIR};ISHOT_SHARED_DATA_DEFAULT=${ISHOT_SHARED_DATA}")
+    endforeach()
+  else()
+    message(WARNING "${ISHOT_PYTHON_EXECUTABLE} has no pytest: the Python module's tests are not "
+                    "registered (apt-get install python3-pytest)")
+  endif()
 endif()

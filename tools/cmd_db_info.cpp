@@ -8,7 +8,7 @@
 
 #include "localizer/place_db/place_db.hpp"
 #include "tools/commands.hpp"
-#include "tools/replay_options.hpp"
+#include "workflow/reports.hpp"
 
 namespace ishot::tools {
 namespace {
@@ -24,7 +24,7 @@ struct KeypointStats {
   double mean = 0.0;
 };
 
-KeypointStats keypoints_per_place(const localizer::PlaceDbView& v) {
+KeypointStats keypoint_spread(const localizer::PlaceDbView& v) {
   KeypointStats s;
   if (v.place_count() == 0) return s;
   s.min = UINT64_MAX;
@@ -38,7 +38,7 @@ KeypointStats keypoints_per_place(const localizer::PlaceDbView& v) {
 
 void print_text(const DbInfoOptions& o, const localizer::MappedPlaceDb& db) {
   const localizer::PlaceDbView& v = db.view();
-  const KeypointStats k = keypoints_per_place(v);
+  const KeypointStats k = keypoint_spread(v);
   std::printf("file             %s\n", o.path.c_str());
   std::printf("size             %" PRIu64 " bytes (%.1f MB), format version %u\n", db.file_size(),
               static_cast<double>(db.file_size()) / 1e6, db.format_version());
@@ -70,45 +70,6 @@ void print_text(const DbInfoOptions& o, const localizer::MappedPlaceDb& db) {
   }
 }
 
-void print_json(const DbInfoOptions& o, const localizer::MappedPlaceDb& db) {
-  const localizer::PlaceDbView& v = db.view();
-  const KeypointStats k = keypoints_per_place(v);
-  std::string j = "{\"file\": " + json_string(o.path) +
-                  ", \"file_size\": " + std::to_string(db.file_size()) +
-                  ", \"format_version\": " + std::to_string(db.format_version()) +
-                  ", \"places\": " + std::to_string(v.place_count()) +
-                  ", \"keypoints\": " + std::to_string(v.keypoint_count()) +
-                  ", \"keypoints_per_place\": {\"min\": " + std::to_string(k.min) +
-                  ", \"max\": " + std::to_string(k.max) + ", \"mean\": ";
-  char mean[32];
-  std::snprintf(mean, sizeof(mean), "%.3f", k.mean);
-  j += std::string(mean) + "}, \"voxels\": " + std::to_string(v.voxel_count()) +
-       ", \"descriptors\": [";
-  for (std::size_t d = 0; d < v.descriptors.size(); ++d) {
-    const localizer::DescriptorSectionView& s = v.descriptors[d];
-    j += std::string(d == 0 ? "" : ", ") + "{\"name\": " + json_string(std::string(s.name)) +
-         ", \"dims\": " + std::to_string(s.dims) + ", \"rows\": " + std::to_string(s.rows()) +
-         ", \"ok_rows\": " + std::to_string(s.count_ok()) + "}";
-  }
-  j += "], \"metadata\": {";
-  for (std::size_t m = 0; m < v.metadata.size(); ++m) {
-    j += std::string(m == 0 ? "" : ", ") + json_string(v.metadata[m].first) + ": " +
-         json_string(v.metadata[m].second);
-  }
-  j += "}, \"checksums\": \"ok\", \"sections\": [";
-  for (std::size_t i = 0; i < db.sections().size(); ++i) {
-    const localizer::PlaceDbSectionInfo& s = db.sections()[i];
-    char crc[16];
-    std::snprintf(crc, sizeof(crc), "0x%08X", s.crc32c);
-    j += std::string(i == 0 ? "" : ", ") + "{\"name\": " + json_string(s.name) +
-         ", \"type\": " + json_string(s.type) + ", \"width\": " + std::to_string(s.width) +
-         ", \"offset\": " + std::to_string(s.offset) + ", \"size\": " + std::to_string(s.size) +
-         ", \"count\": " + std::to_string(s.count) + ", \"crc32c\": \"" + crc + "\"}";
-  }
-  j += "]}\n";
-  std::fputs(j.c_str(), stdout);
-}
-
 }  // namespace
 
 void add_db_info_command(CLI::App& app) {
@@ -129,7 +90,7 @@ void add_db_info_command(CLI::App& app) {
     try {
       const localizer::MappedPlaceDb db(o->path);
       if (o->json)
-        print_json(*o, db);
+        std::puts(workflow::place_db_json(db, o->path).c_str());
       else
         print_text(*o, db);
     } catch (const std::exception& e) {

@@ -47,12 +47,7 @@ void run(const Options& o) {
   workflow::ScanCloud scan;
   if (!o.scan.empty()) {
     workflow::require_file(o.scan, "SCAN");
-    fs::path mount = o.mount;
-    if (mount.empty()) {  // scan_NNN.mount.yaml beside the scan, else the folder's mount.yaml
-      const fs::path own = fs::path(o.scan).replace_extension(".mount.yaml");
-      mount = fs::is_regular_file(own) ? own : fs::path(o.scan).parent_path() / "mount.yaml";
-    }
-    workflow::require_file(mount, "--mount (or a mount.yaml beside the scan)");
+    const fs::path mount = workflow::scan_mount_path(o.scan, o.mount);
     scan = workflow::assemble_scan_cloud(o.scan, config::read_mount_yaml(mount),
                                          lut ? &*lut : nullptr);
     if (!scan.report.ok()) {

@@ -222,6 +222,18 @@ localizer::Cloud read_cloud(const fs::path& path, CloudFormat format) {
   fail(path, "unknown format");
 }
 
+std::optional<Eigen::Isometry3d> exact_isometry(const Eigen::Matrix3d& R,
+                                                const Eigen::Vector3d& t) {
+  if (!R.allFinite() || !t.allFinite() || !(R.determinant() > 0.0) ||
+      !((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-3)) {
+    return std::nullopt;
+  }
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
 std::vector<FilePose> read_poses(const fs::path& path, PoseFormat format) {
   std::ifstream in(path);
   if (!in) fail(path, "cannot open");
@@ -240,12 +252,9 @@ std::vector<FilePose> read_poses(const fs::path& path, PoseFormat format) {
       if (f >> rest) fail(path, "line " + std::to_string(number) + ": more than 12 numbers");
       Eigen::Matrix3d R;
       R << m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10];
-      if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-3)) {
-        fail(path, "line " + std::to_string(number) + ": the rotation is not orthonormal");
-      }
-      // Re-orthonormalise (the text has 7 digits) so the pose is an exact isometry.
-      p.T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
-      p.T.translation() = Eigen::Vector3d(m[3], m[7], m[11]);
+      const std::optional<Eigen::Isometry3d> T = exact_isometry(R, {m[3], m[7], m[11]});
+      if (!T) fail(path, "line " + std::to_string(number) + ": the rotation is not orthonormal");
+      p.T = *T;
       p.t_s = static_cast<double>(out.size());
     } else {
       double t, x, y, z, qx, qy, qz, qw;
@@ -278,10 +287,9 @@ Eigen::Isometry3d read_kitti_calib(const fs::path& path) {
     }
     Eigen::Matrix3d R;
     R << m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10];
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
-    T.translation() = Eigen::Vector3d(m[3], m[7], m[11]);
-    return T;
+    const std::optional<Eigen::Isometry3d> T = exact_isometry(R, {m[3], m[7], m[11]});
+    if (!T) fail(path, "the Tr: rotation is not orthonormal");
+    return *T;
   }
   fail(path, "no line starting with Tr: (KITTI odometry calib.txt)");
 }

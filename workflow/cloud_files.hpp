@@ -7,6 +7,7 @@
 // pose is P * Tr with Tr from calib.txt (`Tr: ` + 12 values). Every problem throws
 // InputError naming the file (and line).
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@ struct FilePose {
 };
 [[nodiscard]] std::vector<FilePose> read_poses(const std::filesystem::path& path,
                                                PoseFormat format);
+// [R | t] as an exact isometry, R re-orthonormalised (text poses carry ~7 digits); nullopt when R
+// is no rotation to 1e-3 (Frobenius norm of R^T R - I, or a reflection) or a value is not finite.
+[[nodiscard]] std::optional<Eigen::Isometry3d> exact_isometry(const Eigen::Matrix3d& R,
+                                                              const Eigen::Vector3d& t);
 // The `Tr:` line of a KITTI odometry calib.txt as T_cam0_velo.
 [[nodiscard]] Eigen::Isometry3d read_kitti_calib(const std::filesystem::path& path);
 

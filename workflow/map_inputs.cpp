@@ -18,6 +18,16 @@ void require_file(const fs::path& path, const std::string& what) {
   }
 }
 
+fs::path scan_mount_path(const fs::path& scan, const fs::path& given) {
+  fs::path mount = given;
+  if (mount.empty()) {
+    const fs::path own = fs::path(scan).replace_extension(".mount.yaml");
+    mount = fs::is_regular_file(own) ? own : scan.parent_path() / "mount.yaml";
+  }
+  require_file(mount, "--mount (or a mount.yaml beside the scan)");
+  return mount;
+}
+
 std::vector<GroundTruthScan> read_ground_truth(const fs::path& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path.string() + ": cannot open");

@@ -78,6 +78,11 @@ struct ScanCloud {
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
   pipeline::AssemblyReport report;
 };
+// The mount YAML of a static scan: `given` when not empty, else SCAN.mount.yaml beside the scan
+// when it exists, else the folder's mount.yaml. Throws InputError when that file is missing.
+[[nodiscard]] std::filesystem::path scan_mount_path(const std::filesystem::path& scan,
+                                                    const std::filesystem::path& given);
+
 [[nodiscard]] ScanCloud assemble_scan_cloud(const std::filesystem::path& pcap,
                                             const calib::MountModel& mount,
                                             const calib::IntensityLut* lut);

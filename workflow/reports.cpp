@@ -1,5 +1,10 @@
 #include "workflow/reports.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
@@ -66,6 +71,49 @@ std::string localize_result_json(const localizer::LocalizeResult& r) {
   j["time_ms"] = {{"prepare", m.prepare}, {"describe", m.describe}, {"match", m.match},
                   {"vote", m.vote},       {"verify", m.verify},     {"icp", m.icp},
                   {"total", m.total}};
+  return j.dump();
+}
+
+std::string place_db_json(const localizer::MappedPlaceDb& db, const std::string& path) {
+  const localizer::PlaceDbView& v = db.view();
+  uint64_t min = v.place_count() > 0 ? std::numeric_limits<uint64_t>::max() : 0, max = 0;
+  for (std::size_t p = 0; p < v.place_count(); ++p) {
+    min = std::min(min, v.keypoint_count(p));
+    max = std::max(max, v.keypoint_count(p));
+  }
+  const double mean = v.place_count() > 0 ? static_cast<double>(v.keypoint_count()) /
+                                                static_cast<double>(v.place_count())
+                                          : 0.0;
+  Json j;
+  j["file"] = path;
+  j["file_size"] = db.file_size();
+  j["format_version"] = db.format_version();
+  j["places"] = v.place_count();
+  j["keypoints"] = v.keypoint_count();
+  j["keypoints_per_place"] = {{"min", min}, {"max", max}, {"mean", std::round(mean * 1e3) / 1e3}};
+  j["voxels"] = v.voxel_count();
+  j["descriptors"] = Json::array();
+  for (const localizer::DescriptorSectionView& s : v.descriptors) {
+    j["descriptors"].push_back({{"name", std::string(s.name)},
+                                {"dims", s.dims},
+                                {"rows", s.rows()},
+                                {"ok_rows", s.count_ok()}});
+  }
+  j["metadata"] = Json::object();
+  for (const auto& [key, value] : v.metadata) j["metadata"][key] = value;
+  j["checksums"] = "ok";  // MappedPlaceDb verified every section when it opened the file
+  j["sections"] = Json::array();
+  for (const localizer::PlaceDbSectionInfo& s : db.sections()) {
+    char crc[16];
+    std::snprintf(crc, sizeof(crc), "0x%08X", s.crc32c);
+    j["sections"].push_back({{"name", s.name},
+                             {"type", s.type},
+                             {"width", s.width},
+                             {"offset", s.offset},
+                             {"size", s.size},
+                             {"count", s.count},
+                             {"crc32c", crc}});
+  }
   return j.dump();
 }
 

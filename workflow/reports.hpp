@@ -1,11 +1,12 @@
 #pragma once
-// The JSON reports that the CLI prints (`ishot info --json`, `ishot localize --json`) and the
+// The JSON reports that the CLI prints (`ishot info`, `localize`, `db-info` with --json) and the
 // Python module returns as dicts: one definition each, so both say the same thing. Numbers are
 // written so that they parse back to the same double (poses compare bit for bit).
 #include <string>
 
 #include "driver/io/capture_replay.hpp"
 #include "localizer/localize/localizer.hpp"
+#include "localizer/place_db/place_db.hpp"
 
 namespace ishot::workflow {
 
@@ -16,5 +17,10 @@ namespace ishot::workflow {
 // success, status, pose [x y z qx qy qz qw] (map frame, m), place, probability, the ICP and
 // acceptance measures, counts, refusals per gate and stage times [ms].
 [[nodiscard]] std::string localize_result_json(const localizer::LocalizeResult& r);
+
+// file, file_size, format_version, places, keypoints, keypoints_per_place {min, max, mean},
+// voxels, descriptors [{name, dims, rows, ok_rows}], metadata, checksums, sections.
+[[nodiscard]] std::string place_db_json(const localizer::MappedPlaceDb& db,
+                                        const std::string& path);
 
 }  // namespace ishot::workflow

@@ -50,20 +50,6 @@ std::array<long, 2> png_size(const fs::path& path) {
   return {be32(16), be32(20)};
 }
 
-std::vector<double> json_array(const std::string& json, const std::string& key) {
-  std::vector<double> out;
-  std::size_t at = json.find("\"" + key + "\": [");
-  if (at == std::string::npos) return out;
-  const char* p = json.c_str() + at + key.size() + 5;
-  while (*p != ']' && *p != '\0') {
-    char* end = nullptr;
-    out.push_back(std::strtod(p, &end));
-    p = end;
-    while (*p == ',' || *p == ' ') ++p;
-  }
-  return out;
-}
-
 class LocalizeCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

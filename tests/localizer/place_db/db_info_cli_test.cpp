@@ -1,6 +1,7 @@
 // `ishot db-info` as a user runs it (the real binary): counts of a written database, JSON, and
 // exit code 2 with the damaged section named for a corrupted or truncated one.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <string>
 
@@ -54,19 +55,18 @@ TEST_F(DbInfoCli, PrintsTheCounts) {
 TEST_F(DbInfoCli, JsonHasTheCounts) {
   const CommandResult r = run_ishot("db-info --json " + path_.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(r.out.rfind("{\"file\": ", 0), 0u) << r.out;
-  EXPECT_NE(
-      r.out.find("\"places\": 7, \"keypoints\": " + std::to_string(db_.keypoint_place.size())),
-      std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("\"voxels\": " + std::to_string(db_.voxel_x.size())), std::string::npos);
-  EXPECT_NE(r.out.find("{\"name\": \"shot\", \"dims\": 16, \"rows\": " +
-                       std::to_string(db_.keypoint_place.size()) +
-                       ", \"ok_rows\": " + std::to_string(ok_rows(db_.descriptors[1])) + "}"),
-            std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("\"leaf_size_m\": \"0.4\""), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"checksums\": \"ok\""), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["file"], path_.string());
+  EXPECT_EQ(j["places"], 7) << r.out;
+  EXPECT_EQ(j["keypoints"], db_.keypoint_place.size()) << r.out;
+  EXPECT_EQ(j["voxels"], db_.voxel_x.size()) << r.out;
+  const nlohmann::json& shot = j["descriptors"][1];
+  EXPECT_EQ(shot["name"], "shot") << r.out;
+  EXPECT_EQ(shot["dims"], 16) << r.out;
+  EXPECT_EQ(shot["rows"], db_.keypoint_place.size()) << r.out;
+  EXPECT_EQ(shot["ok_rows"], ok_rows(db_.descriptors[1])) << r.out;
+  EXPECT_EQ(j["metadata"]["leaf_size_m"], "0.4") << r.out;
+  EXPECT_EQ(j["checksums"], "ok") << r.out;
 }
 
 TEST_F(DbInfoCli, DamagedFileExitsTwoNamingTheSection) {
