@@ -10,6 +10,7 @@
 #include "config/mount_yaml.hpp"
 #include "config/vehicle_config.hpp"
 #include "driver/decode/calibration.hpp"
+#include "driver/io/pcap_reader.hpp"
 #include "ishot/version.hpp"
 #include "localizer/place_db/place_db.hpp"
 #include "localizer/voting/voting_model.hpp"
@@ -101,6 +102,8 @@ PYBIND11_MODULE(_ishot, m) {
     } catch (const driver::CalibrationError& e) {
       PyErr_SetString(input_error, e.what());
     } catch (const calib::TrajectoryError& e) {
+      PyErr_SetString(input_error, e.what());
+    } catch (const driver::PcapError& e) {
       PyErr_SetString(input_error, e.what());
     }
   });

@@ -66,7 +66,7 @@ def test_bad_captures_raise_input_error_with_the_reason(shared, tmp_path):
         ishot.info(str(shared(CAPTURE)), calibration=str(tmp_path / "none.xml"))
     text = tmp_path / "notes.pcap"
     text.write_text("not a capture\n" * 10)
-    with pytest.raises(Exception, match="pcap"):
+    with pytest.raises(ishot.InputError, match="as a pcap or pcapng capture"):
         ishot.decode(text)
 
 
