@@ -1,5 +1,5 @@
 #pragma once
-// The localizer knobs that `localize`, `eval-localization` and `fit-model` share as CLI11 options.
+// CLI11 options over the localizer's knobs (workflow::default_localizer_config underneath).
 #include "localizer/localize/localizer.hpp"
 #include "localizer/voting/voter.hpp"
 #include "workflow/localize_setup.hpp"
