@@ -36,7 +36,7 @@ py::array view_of(std::span<const T> values, std::size_t width, const py::object
   std::vector<py::ssize_t> shape{static_cast<py::ssize_t>(values.size() / width)};
   if (width > 1) shape.push_back(static_cast<py::ssize_t>(width));
   py::array a(py::dtype::of<T>(), shape, {}, values.data(), owner);
-  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  a.attr("setflags")(py::arg("write") = false);  // the mapping is read-only
   return a;
 }
 
