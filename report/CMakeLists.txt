@@ -3,5 +3,5 @@
 # never appears in a header.
 find_package(PNG REQUIRED)
 ishot_library(report
-  SOURCES png.cpp draw.cpp line_plot.cpp bar_chart.cpp
+  SOURCES png.cpp draw.cpp line_plot.cpp bar_chart.cpp top_down.cpp
   PRIVATE_DEPS PNG::PNG)

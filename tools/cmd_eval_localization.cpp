@@ -30,6 +30,7 @@
 #include "tools/posed_cloud_options.hpp"
 #include "tools/replay_options.hpp"
 #include "workflow/map_inputs.hpp"
+#include "workflow/pictures.hpp"
 
 namespace ishot::tools {
 
@@ -49,6 +50,7 @@ struct Options {
   LocalizeOptions localize;  // --xi, --max-candidates
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
+  bool plots = false;
   bool verify_nearest = false;
   std::vector<std::string> pipelines{"ishot-voting"};
   std::string gestalt_search = "brute-force";
@@ -408,6 +410,14 @@ void run(const Options& o) {
           180.0 / M_PI;
       s.success = s.r.success && s.translation_error_m <= o.success_radius_m;
       s.wrong = s.r.success && !s.success;
+      if (o.plots && !s.success) {  // a failed or a wrong scan: what it saw against the map
+        const std::string name = s.pipeline + "_" + g.set + "_" + workflow::scan_stem(g.scan);
+        fs::create_directories(out_dir / "plots");
+        workflow::write_localize_picture(
+            setup.db.view(), scan.cloud, s.r, g.T_world_base, out_dir / "plots" / (name + ".png"),
+            s.pipeline + " " + g.set + " " + workflow::scan_stem(g.scan) +
+                (s.wrong ? ": WRONG POSE" : ": NOT LOCALIZED"));
+      }
       results.push_back(s);
     }
     std::fprintf(stderr, "\reval-localization: %s scan %d (%zu/%zu)", g.set.c_str(), g.scan, k + 1,
@@ -558,6 +568,10 @@ void add_eval_localization_command(CLI::App& app) {
                   "neighbours; a speed choice, docs/localization-baselines.md)")
       ->check(CLI::IsMember({"kd-tree", "brute-force"}))
       ->capture_default_str();
+  cmd->add_flag("--plots", o->plots,
+                "Also a top-down picture of every failed or wrong scan: OUT/plots/"
+                "PIPELINE_SET_scan_NNN.png (the map around the truth, the accepted pose and the "
+                "vote's top places; the scan at both poses; status, gates, refusals)");
   cmd->add_flag("--verify-nearest", o->verify_nearest,
                 "Diagnostic: verify the places nearest each scan's ground truth instead of the "
                 "voter's candidates (separates voting from verification failures); JSON key "

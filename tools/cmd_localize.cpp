@@ -14,6 +14,7 @@
 #include "tools/localize_options.hpp"
 #include "workflow/cloud_files.hpp"
 #include "workflow/map_inputs.hpp"
+#include "workflow/pictures.hpp"
 #include "workflow/reports.hpp"
 
 namespace ishot::tools {
@@ -28,6 +29,7 @@ struct Options {
   LocalizeOptions localize;  // --xi, --max-candidates
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool json = false;
+  std::string plot;  // --plot PNG
 };
 
 void run(const Options& o) {
@@ -63,6 +65,10 @@ void run(const Options& o) {
   }
   const localizer::LocalizeResult r =
       setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);
+  if (!o.plot.empty()) {
+    const std::string name = fs::path(o.scan.empty() ? o.cloud : o.scan).filename().string();
+    workflow::write_localize_picture(setup.db.view(), scan.cloud, r, std::nullopt, o.plot, name);
+  }
   if (o.json) {
     std::puts(workflow::localize_result_json(r).c_str());
   } else {
@@ -128,6 +134,9 @@ void add_localize_command(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "Keypoint order seed (same seed, same pose)")
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "Worker threads")->capture_default_str();
+  cmd->add_option("--plot", o->plot,
+                  "Also a top-down picture (PNG): the map around the accepted pose and the vote's "
+                  "top places, the scan at that pose, status, gates, refusals");
   cmd->add_flag(
       "--json", o->json,
       "Print {success, pose: [x y z qx qy qz qw] (map frame, m), place_id, probability, "

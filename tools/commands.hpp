@@ -16,6 +16,7 @@ void add_plot_calibration_command(CLI::App& app);
 void add_plot_model_command(CLI::App& app);
 void add_eval_descriptors_command(CLI::App& app);
 void add_db_info_command(CLI::App& app);
+void add_plot_map_command(CLI::App& app);
 void add_build_map_command(CLI::App& app);
 void add_fit_model_command(CLI::App& app);
 void add_localize_command(CLI::App& app);

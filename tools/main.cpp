@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   ishot::tools::add_plot_model_command(app);
   ishot::tools::add_eval_descriptors_command(app);
   ishot::tools::add_db_info_command(app);
+  ishot::tools::add_plot_map_command(app);
   ishot::tools::add_build_map_command(app);
   ishot::tools::add_fit_model_command(app);
   ishot::tools::add_localize_command(app);

@@ -7,4 +7,5 @@ ishot_library(workflow
   SOURCES ${WORKFLOW_SOURCES}
   DEPS ishot::pipeline ishot::localizer_localize ishot::localizer_voting ishot::localizer_places
        ishot::localizer_place_db ishot::driver_io ishot::config ishot::calib ishot::platform
+       ishot::report
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -65,6 +65,11 @@ std::string localize_result_json(const localizer::LocalizeResult& r) {
   j["dense_fallback"] = r.dense_fallback;
   j["searched"] = r.searched;
   j["budget_exhausted"] = r.budget_exhausted;
+  j["top_places"] = Json::array();
+  for (int i = 0; i < r.top_place_count; ++i) {
+    j["top_places"].push_back(
+        {{"place_id", r.top_places[i].place_id}, {"probability", r.top_places[i].probability}});
+  }
   j["refused"] = {
       {"no_start", f.no_start}, {"probe", f.probe},           {"icp", f.icp},
       {"residual", f.residual}, {"degenerate", f.degenerate}, {"free_space", f.free_space}};

@@ -15,7 +15,7 @@ namespace ishot::workflow {
 [[nodiscard]] std::string capture_summary_json(const driver::CaptureSummary& s);
 
 // success, status, pose [x y z qx qy qz qw] (map frame, m), place, probability, the ICP and
-// acceptance measures, counts, refusals per gate and stage times [ms].
+// acceptance measures, counts, the vote's top places, refusals per gate and stage times [ms].
 [[nodiscard]] std::string localize_result_json(const localizer::LocalizeResult& r);
 
 // file, file_size, format_version, places, keypoints, keypoints_per_place {min, max, mean},

@@ -148,6 +148,7 @@ struct Localizer::State {
   std::vector<Match2> matches;
   std::vector<PlaceVote> votes;
   std::vector<PlaceScore> candidates;
+  std::vector<PlaceScore> top;  // LocalizeResult::top_places
   std::vector<Correspondence> correspondences;
   std::vector<Eigen::Vector3f> scan_positions, place_positions;
   GroupingResult group;
@@ -759,6 +760,11 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
     if (r.candidates_tried == 0) {
       r.place_id = s.db.place_id[s.candidates.front().place];
       r.probability = s.candidates.front().probability;
+      s.voter.candidates(LocalizeResult::kTopPlaces, s.top);
+      r.top_place_count = static_cast<int>(s.top.size());
+      for (std::size_t i = 0; i < s.top.size(); ++i) {
+        r.top_places[i] = {s.db.place_id[s.top[i].place], s.top[i].probability};
+      }
     }
     bool below_min = false;
     for (const PlaceScore& candidate : s.candidates) {

@@ -21,6 +21,7 @@
 // target cloud and its index, ICP) is kept across calls, so a repeated call allocates only in
 // prepare_cloud's neighbour index and where a scan is larger than any before (measured in
 // docs/localization.md). Deterministic: results do not depend on pool.size().
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -191,7 +192,14 @@ struct Refusals {
   int free_space = 0;  // more of the place's points where the scan looked through than allowed
 };
 
+// A place of the vote and its posterior (LocalizeResult::top_places).
+struct TopPlace {
+  uint32_t place_id = 0;  // the database's place id
+  double probability = 0.0;
+};
+
 struct LocalizeResult {
+  static constexpr int kTopPlaces = 5;
   bool success = false;
   LocalizeStatus status = LocalizeStatus::kNoKeypoints;
   Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();  // valid when success
@@ -209,6 +217,10 @@ struct LocalizeResult {
   bool dense_fallback = false;    // the pose came from the dense fallback (DenseFallbackConfig)
   bool searched = false;          // ... from its correlative search (dense_fallback is true too)
   bool budget_exhausted = false;  // time_budget_ms ran out (the steps after it were skipped)
+  // The most probable places when voting first stopped, best first (probability > 0 only): what
+  // the vote said before any verification (reports and pictures).
+  std::array<TopPlace, kTopPlaces> top_places{};
+  int top_place_count = 0;
   Refusals refused;
   StageTimesMs time_ms;
 };
