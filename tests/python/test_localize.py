@@ -95,6 +95,10 @@ def test_localize_gives_the_clis_pose_bits_near_the_truth(kitti, python_map, ish
     assert result["success"] is True and cli["success"] is True
     assert result["pose"] == cli["pose"]  # the same doubles, bit for bit
     assert result["place_id"] == cli["place_id"] == 94
+    assert result["top_places"] == cli["top_places"]
+    assert result["top_places"][0]["place_id"] == 94
+    assert [p["probability"] for p in result["top_places"]] == \
+           sorted((p["probability"] for p in result["top_places"]), reverse=True)
     truth = lidar_poses(kitti)[QUERY]
     T = result["T_map_base"]
     assert T.shape == (4, 4)
