@@ -27,8 +27,9 @@ build: deps
 # The end-to-end demo on the simulator's `small` scenario (docs/localization.md): simulate the
 # site and its recordings, learn the intensity calibration from the calibration drive and score
 # it against the truth, build the place database from the mapping drive, fit the voting model on
-# the training scans, and localize the three test sets (table on stdout; results.json, scans.csv
-# and profile.png in $(DEMO)/results), then one test scan through the on-vehicle runtime
+# the training scans, and localize the three test sets (table on stdout; results.json, scans.csv,
+# profile.png, map.png and a picture per failed scan in plots/, all in $(DEMO)/results), then one
+# test scan through the on-vehicle runtime
 # (`ishot replay`: the staged pipeline, one JSON pose line; replay.csv). About 3 minutes on 2
 # cores. Before it, one real VLP-16 capture is decoded (the driver on data nobody here made).
 DEMO ?= $(BUILD)/demo
@@ -50,8 +51,9 @@ demo: build
 	$(ISHOT) fit-model --db $(DEMO)/map.ishotdb --intensity $(DEMO)/intensity.yaml \
 	  --scans $(DEMO)/small/train --out $(DEMO)/model.yaml
 	$(ISHOT) eval-localization --db $(DEMO)/map.ishotdb --model $(DEMO)/model.yaml \
-	  --intensity $(DEMO)/intensity.yaml --out $(DEMO)/results \
+	  --intensity $(DEMO)/intensity.yaml --out $(DEMO)/results --plots \
 	  --scans $(DEMO)/small/test/gator $(DEMO)/small/test/pole $(DEMO)/small/test/occlusion
+	$(ISHOT) plot-map $(DEMO)/map.ishotdb --out $(DEMO)/results/map.png
 	$(ISHOT) replay $(DEMO)/small/test/gator/scan_000.pcap --db $(DEMO)/map.ishotdb \
 	  --model $(DEMO)/model.yaml --intensity $(DEMO)/intensity.yaml --no-health \
 	  --pose-file $(DEMO)/results/replay.csv

@@ -56,7 +56,7 @@ struct Shade {
   }
   [[nodiscard]] Rgb operator()(float v) const {
     const float t = std::clamp((v - low) / (high - low), 0.0f, 1.0f);
-    const auto g = static_cast<uint8_t>(std::lround(190.0f - 150.0f * t));  // dark = bright return
+    const auto g = static_cast<uint8_t>(std::lround(225.0f - 135.0f * t));  // dark = bright return
     return {g, g, g};
   }
 };
@@ -100,7 +100,7 @@ void draw_scan(report::TopDownImage& image, const localizer::Cloud& scan,
   const std::size_t stride = std::max<std::size_t>(1, (scan.size() + max_points - 1) / max_points);
   for (std::size_t i = 0; i < scan.size(); i += stride) {
     const Eigen::Vector3d p = T * scan.point(i).cast<double>();
-    if (p.allFinite()) image.dot(g.uv(p).x(), g.uv(p).y(), colour, 1);
+    if (p.allFinite()) image.dot(g.uv(p).x(), g.uv(p).y(), colour, 2);
   }
 }
 
