@@ -61,7 +61,7 @@ if(TARGET ishot::runtime AND TARGET ishot::sim_sensor)
   foreach(name bench_runtime soak_runtime)
     add_executable(${name} ${name}.cpp)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-    target_link_libraries(${name} PRIVATE ishot::runtime ishot::localizer_localize
+    target_link_libraries(${name} PRIVATE ishot::runtime ishot::workflow ishot::localizer_localize
                                           ishot::localizer_voting ishot::config ishot::sim_sensor)
     ishot_target_defaults(${name})
   endforeach()

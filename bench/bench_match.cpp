@@ -46,6 +46,7 @@
 
 #include "localizer/features/descriptor.hpp"
 #include "localizer/match/matcher.hpp"
+#include "platform/statistics.hpp"
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
 
@@ -294,10 +295,6 @@ struct Row {
 };
 
 double best(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 // recall@2 (share of the exact two rows found) and share of queries whose tau is within 1e-6.
 void compare(const std::vector<Match2>& exact, const std::vector<Match2>& got, Row& row) {
@@ -331,7 +328,7 @@ void print_table(const std::vector<Row>& rows, double floor_ms) {
     }
     const double b = best(r.ms);
     std::printf("| %s | %zu | %.1f | %.1f | %.2f | %s | %s | %s | %s | %s |\n", r.method.c_str(),
-                r.batch, b, median(r.ms), b / floor_ms, opt(r.recall2, "%.4f").c_str(),
+                r.batch, b, platform::median(r.ms), b / floor_ms, opt(r.recall2, "%.4f").c_str(),
                 opt(r.tau_equal, "%.4f").c_str(), opt(r.build_s, "%.1f").c_str(),
                 opt(r.memory_mb, "%.0f").c_str(), r.note.c_str());
   }
@@ -652,7 +649,8 @@ int run(const Options& o) {
   std::vector<double> taus;
   for (const Match2& m : exact_small) taus.push_back(m.tau());
   std::sort(taus.begin(), taus.end());
-  std::printf("min %.3f, median %.3f, max %.3f\n", taus.front(), median(taus), taus.back());
+  std::printf("min %.3f, median %.3f, max %.3f\n", taus.front(), platform::median(taus),
+              taus.back());
   const Memory m_end = memory();
   std::printf("RSS at the end %.0f MB, peak %.0f MB (checksum %.3g)\n", m_end.rss_mb, m_end.hwm_mb,
               checksum);

@@ -46,9 +46,11 @@
 #include "pipeline/scan_assembler.hpp"
 #include "pipeline/scan_builder.hpp"
 #include "platform/clock.hpp"
+#include "platform/statistics.hpp"
 #include "platform/worker_pool.hpp"
 #include "runtime/datagram_source.hpp"
 #include "runtime/pipeline.hpp"
+#include "workflow/scan_input.hpp"
 
 namespace {
 
@@ -179,13 +181,6 @@ using Map = bench::RuntimeMap;
 
 // ---- statistics ----------------------------------------------------------------------------
 
-double quantile(std::vector<double> v, double q) {  // nearest rank; 0 for none
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const auto rank = static_cast<std::size_t>(q * static_cast<double>(v.size()) + 0.999999);
-  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
-}
-double median(const std::vector<double>& v) { return quantile(v, 0.5); }
 double best(const std::vector<double>& v) {
   return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end());
 }
@@ -241,7 +236,7 @@ struct OfflineRun {
   [[nodiscard]] double total_ms() const { return assemble_ms + convert_ms + localize_ms; }
 };
 
-// workflow/map_inputs.cpp assemble_scan_cloud, then localize as tools/cmd_localize.cpp does.
+// Assembled, converted (workflow/scan_input.hpp) and localized as `ishot localize` does.
 OfflineRun run_offline(Map& map, const TestScan& s, platform::WorkerPool& pool) {
   OfflineRun r;
   int64_t t0 = platform::monotonic_ns();
@@ -249,15 +244,9 @@ OfflineRun run_offline(Map& map, const TestScan& s, platform::WorkerPool& pool) 
       pipeline::assemble_scan(s.pcap, s.mount, nullptr, pipeline::AssemblyConfig{});
   r.assemble_ms = ms_since(t0);
   t0 = platform::monotonic_ns();
-  const auto& p = scan.cloud.points;
   localizer::Cloud cloud;
-  std::vector<float> calibrated(p.x.size());
-  cloud.reserve(p.x.size());
-  for (std::size_t i = 0; i < p.x.size(); ++i) {
-    cloud.push_back(p.x[i], p.y[i], p.z[i], static_cast<float>(p.intensity_raw[i]));
-    calibrated[i] =
-        p.ring[i] < map.lut.beams.size() ? map.lut.apply(p.ring[i], p.intensity_raw[i]) : 0.0f;
-  }
+  std::vector<float> calibrated;
+  workflow::to_localizer_input(scan.cloud, &map.lut, cloud, calibrated);
   const Eigen::Vector3f viewpoint = s.mount.T_base_mount.translation().cast<float>();
   r.convert_ms = ms_since(t0);
   t0 = platform::monotonic_ns();
@@ -390,10 +379,10 @@ int run(const Options& o) {
         "%-20s %9llu %8.1f (%5.1f) %8.1f (%5.1f) %8.1f (%5.1f) %8.3f %6.1fms %6llu/%llu "
         "%6llu/%llu\n",
         scans[k].name.c_str(), static_cast<unsigned long long>(m.datagrams / m.runs),
-        median(m.wall_ms), best(m.wall_ms), median(m.offline_ms), best(m.offline_ms),
-        median(m.off_localize_ms), best(m.off_localize_ms),
-        median(m.wall_ms) / median(m.offline_ms), median(m.construct_ms),
-        static_cast<unsigned long long>(m.runs - m.differing),
+        platform::median(m.wall_ms), best(m.wall_ms), platform::median(m.offline_ms),
+        best(m.offline_ms), platform::median(m.off_localize_ms), best(m.off_localize_ms),
+        platform::median(m.wall_ms) / platform::median(m.offline_ms),
+        platform::median(m.construct_ms), static_cast<unsigned long long>(m.runs - m.differing),
         static_cast<unsigned long long>(m.runs), static_cast<unsigned long long>(m.success),
         static_cast<unsigned long long>(m.runs));
     all_latency.insert(all_latency.end(), m.latency_ms.begin(), m.latency_ms.end());
@@ -412,9 +401,12 @@ int run(const Options& o) {
   std::printf("%-44s %12.2f\n", "scans localized / s", scans_total / (wall_total * 1e-3));
   std::printf("%-44s %12.0f\n", "datagrams / s (LiDAR + encoder)",
               datagrams_total / (wall_total * 1e-3));
-  std::printf("%-44s %12.1f\n", "scan complete -> pose p50 [ms]", quantile(all_latency, 0.50));
-  std::printf("%-44s %12.1f\n", "scan complete -> pose p95 [ms]", quantile(all_latency, 0.95));
-  std::printf("%-44s %12.1f\n", "scan complete -> pose p99 [ms]", quantile(all_latency, 0.99));
+  std::printf("%-44s %12.1f\n", "scan complete -> pose p50 [ms]",
+              platform::percentile(all_latency, 0.50));
+  std::printf("%-44s %12.1f\n", "scan complete -> pose p95 [ms]",
+              platform::percentile(all_latency, 0.95));
+  std::printf("%-44s %12.1f\n", "scan complete -> pose p99 [ms]",
+              platform::percentile(all_latency, 0.99));
   std::printf("%-44s %12zu\n", "  over scans", all_latency.size());
   std::printf("%-44s %12llu\n", "lost / dropped / superseded (must be 0)",
               static_cast<unsigned long long>(lost + dropped + superseded));
@@ -425,7 +417,7 @@ int run(const Options& o) {
   for (std::size_t k = 0; k < scans.size(); ++k) {
     const PerScan& m = per[k];
     const TestScan& s = scans[k];
-    const double ms = median(m.assemble_ms);
+    const double ms = platform::median(m.assemble_ms);
     const double n = static_cast<double>(s.datagrams.size());
     const double lidar_per_s = static_cast<double>(m.lidar) / (ms * 1e-3);
     std::printf("%-20s %9zu %9llu %6.1f (%5.1f) %14.0f %14.0f %10.1f %9llu\n", s.name.c_str(),

@@ -3,4 +3,5 @@
 file(GLOB RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 ishot_library(runtime
   SOURCES ${RUNTIME_SOURCES}
-  DEPS ishot::pipeline ishot::localizer_localize ishot::config ishot::driver_io ishot::platform)
+  DEPS ishot::pipeline ishot::localizer_localize ishot::workflow ishot::config ishot::driver_io
+       ishot::platform)

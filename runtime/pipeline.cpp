@@ -15,6 +15,7 @@
 #include "platform/thread.hpp"
 #include "platform/worker_pool.hpp"
 #include "runtime/latency_histogram.hpp"
+#include "workflow/scan_input.hpp"
 
 namespace ishot::runtime {
 namespace {
@@ -285,19 +286,9 @@ struct Pipeline::Impl final : pipeline::ScanSink {
   }
 
   void localize_slot(const ScanSlot& slot) {
-    // Calibrate and convert, as the offline path does (workflow/map_inputs.cpp
-    // assemble_scan_cloud), so fast replay gives the same pose bits.
+    // The offline path's conversion (workflow/scan_input.hpp): fast replay gives its pose bits.
     const auto& p = slot.cloud.points;
-    cloud.clear();
-    calibrated.clear();
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      cloud.push_back(p.x[i], p.y[i], p.z[i], static_cast<float>(p.intensity_raw[i]));
-      if (setup.lut != nullptr) {
-        calibrated.push_back(p.ring[i] < setup.lut->beams.size()
-                                 ? setup.lut->apply(p.ring[i], p.intensity_raw[i])
-                                 : 0.0f);
-      }
-    }
+    workflow::to_localizer_input(slot.cloud, setup.lut, cloud, calibrated);
     const int64_t t0 = platform::monotonic_ns();
     PoseRecord r;
     r.result = setup.localizer->localize(cloud, calibrated, viewpoint, *pool);
@@ -368,7 +359,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
       scans_dropped_stop;
   Counter localized, not_localized, budget_exhausted, results_dropped, localized_after_warmup;
   LatencyHistogram receive_latency, assemble_latency, localize_latency, scan_to_pose;
-  std::atomic<int64_t> first_localize_ns{-1};  // -1: no scan localized yet
+  std::atomic<int64_t> first_localize_ns{-1};                      // -1: no scan localized yet
   StageAllocations alloc_receive, alloc_assemble, alloc_localize;  // written at stage end
   std::mutex failure_mutex;
   std::exception_ptr failure;

@@ -22,6 +22,7 @@
 #include "localizer/baselines/shot_global.hpp"
 #include "localizer/eval/map_coverage.hpp"
 #include "platform/clock.hpp"
+#include "platform/statistics.hpp"
 #include "platform/worker_pool.hpp"
 #include "report/bar_chart.hpp"
 #include "report/line_plot.hpp"
@@ -140,22 +141,6 @@ std::string number(double v) {
   return text;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
-// Nearest-rank percentile (p in (0, 1]): the smallest value with at least p of them at or below
-// it; p = 1 is the maximum. NAN for none.
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
-  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
-}
-
 // ", \"coverage\": {BIN: {scans, success_rate, wrong_poses}, ...}" over the scans whose coverage
 // is known (empty when none is).
 std::string coverage_json(const std::vector<const ScanResult*>& rs) {
@@ -197,13 +182,13 @@ std::string summary_json(const std::vector<const ScanResult*>& rs) {
   mean = time_s.empty() ? NAN : mean / static_cast<double>(time_s.size());
   return "{\"success_rate\": " +
          number(rs.empty() ? NAN : static_cast<double>(ok) / static_cast<double>(rs.size())) +
-         ", \"mean_s\": " + number(mean) + ", \"median_s\": " + number(median(time_s)) +
-         ", \"p90_s\": " + number(percentile(time_s, 0.9)) +
-         ", \"p99_s\": " + number(percentile(time_s, 0.99)) +
-         ", \"max_s\": " + number(percentile(time_s, 1.0)) +
+         ", \"mean_s\": " + number(mean) + ", \"median_s\": " + number(platform::median(time_s)) +
+         ", \"p90_s\": " + number(platform::percentile(time_s, 0.9)) +
+         ", \"p99_s\": " + number(platform::percentile(time_s, 0.99)) +
+         ", \"max_s\": " + number(platform::percentile(time_s, 1.0)) +
          ", \"budget_exhausted\": " + std::to_string(exhausted) +
-         ", \"median_translation_error_m\": " + number(median(t_err)) +
-         ", \"median_rotation_error_deg\": " + number(median(r_err)) +
+         ", \"median_translation_error_m\": " + number(platform::median(t_err)) +
+         ", \"median_rotation_error_deg\": " + number(platform::median(r_err)) +
          ", \"wrong_poses\": " + std::to_string(wrong) +
          ", \"scans\": " + std::to_string(rs.size()) + coverage_json(rs) + "}";
 }
@@ -484,8 +469,9 @@ void run(const Options& o) {
     std::printf("%-14s %-10s %6zu %8.1f%% %6zu %9.3f %9.3f %9.3f %9.3f %11.3f %11.3f\n",
                 pipeline.c_str(), name.c_str(), rs.size(),
                 100.0 * static_cast<double>(ok) / static_cast<double>(rs.size()), wrong,
-                mean / static_cast<double>(t.size()), median(t), percentile(t, 0.99),
-                percentile(t, 1.0), median(te), median(re));
+                mean / static_cast<double>(t.size()), platform::median(t),
+                platform::percentile(t, 0.99), platform::percentile(t, 1.0), platform::median(te),
+                platform::median(re));
   };
   for (const std::string& p : pipelines) {
     const std::string name = key(p);

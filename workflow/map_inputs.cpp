@@ -135,15 +135,9 @@ ScanCloud assemble_scan_cloud(const fs::path& pcap, const calib::MountModel& mou
   pipeline::Scan scan = pipeline::assemble_scan(pcap, mount, nullptr, pipeline::AssemblyConfig{});
   ScanCloud out;
   out.report = std::move(scan.report);
-  const auto& p = scan.cloud.points;
-  out.cloud.reserve(p.x.size());
-  if (lut != nullptr) out.intensity_calibrated.resize(p.x.size());
-  for (std::size_t i = 0; i < p.x.size(); ++i) {
-    out.cloud.push_back(p.x[i], p.y[i], p.z[i], static_cast<float>(p.intensity_raw[i]));
-    if (lut != nullptr) {
-      out.intensity_calibrated[i] = calibrated_intensity(lut, p.ring[i], p.intensity_raw[i]);
-    }
-  }
+  out.cloud.reserve(scan.cloud.size());
+  out.intensity_calibrated.reserve(lut != nullptr ? scan.cloud.size() : 0);
+  to_localizer_input(scan.cloud, lut, out.cloud, out.intensity_calibrated);
   out.viewpoint = mount.T_base_mount.translation().cast<float>();
   return out;
 }

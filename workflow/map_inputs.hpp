@@ -20,6 +20,7 @@
 #include "localizer/features/cloud.hpp"
 #include "localizer/places/place_cut.hpp"
 #include "pipeline/scan_assembler.hpp"
+#include "workflow/scan_input.hpp"
 
 namespace ishot::workflow {
 
@@ -49,12 +50,6 @@ struct ScanSet {
 };
 // Checks every file named by ground_truth.csv exists; `option` names the flag in messages.
 [[nodiscard]] ScanSet read_scan_set(const std::string& dir, const std::string& option);
-
-// Calibrated intensity of a return, 0 without a LUT or for a ring the LUT does not cover.
-[[nodiscard]] inline float calibrated_intensity(const calib::IntensityLut* lut, uint8_t ring,
-                                                uint8_t raw) noexcept {
-  return lut != nullptr && ring < lut->beams.size() ? lut->apply(ring, raw) : 0.0f;
-}
 
 // The mapping drive (DIR/drive.pcap with DIR/mount.yaml, DIR/trajectory.tum unless given)
 // assembled in the world frame, streamed into a PlaceCutter with bounded memory.

@@ -8,18 +8,13 @@
 #include "driver/decode/packet_sequence.hpp"
 #include "driver/decode/position_packet.hpp"
 #include "driver/decode/velodyne_packet.hpp"
+#include "platform/statistics.hpp"
 
 namespace ishot::driver {
 namespace {
 
 bool is_data_packet(const Datagram& d, uint16_t port) {
   return d.dst_port == port && d.payload.size() == kDataPacketBytes;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 const char* pps_name(PpsStatus s) {
@@ -73,7 +68,7 @@ CaptureReplay::CaptureReplay(std::filesystem::path path, CaptureReplayConfig con
     throw PcapError(path_.string() + ": no 1206-byte LiDAR data packets on UDP port " +
                     std::to_string(config_.lidar_port) + " (wrong --lidar-port?)");
   }
-  evidence.packet_period_ns = median(periods);
+  evidence.packet_period_ns = periods.empty() ? 0.0 : platform::median(periods);
   product_id_ = evidence.product_id;
   decision_ = decide_sensor_model(evidence, config_.model);
   if (!config_.calibration) calibration_ = builtin_calibration(decision_.model);
@@ -187,7 +182,7 @@ CaptureSummary CaptureReplay::run(const FrameCallback& on_frame) {
   s.lost_packets = sequence.stats().lost;
   s.gaps = sequence.stats().gaps;
   s.time_rollovers = time_base.stats().rollovers;
-  s.rpm = median(std::move(rpm_samples));
+  s.rpm = rpm_samples.empty() ? 0.0 : platform::median(rpm_samples);
   s.encoder = encoder.stats();
   s.encoder_counts_per_rev = encoder.counts_per_rev();
   return s;

@@ -61,7 +61,8 @@ TEST_F(PictureCli, MapAndLocalizePictures) {
 
   const fs::path scan_png = dir_ / "scan.png";
   r = run_ishot("localize --db " + db.string() + " --cloud " +
-                (kitti_ / "velodyne/000095.bin").string() + " --plot " + scan_png.string());
+                (kitti_ / "velodyne/000095.bin").string() + " --time-budget-ms 0 --plot " +
+                scan_png.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_GT(pixels_of(scan_png, kEstimate), 5000u) << "the scan at its accepted pose";
   EXPECT_GT(pixels_of(scan_png, kTop), 200u) << "the vote's top places";
