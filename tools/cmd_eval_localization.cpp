@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include "config/mount_yaml.hpp"
 #include "localizer/baselines/delight.hpp"
@@ -134,17 +135,15 @@ bool in_bin(const ScanResult& s, const CoverageBin& b) {
   return s.coverage >= b.min && s.coverage < b.max;
 }
 
-std::string number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char text[40];
-  std::snprintf(text, sizeof text, "%.9g", v);
-  return text;
+using Json = nlohmann::ordered_json;  // keys in the order written; NaN is written as null
+
+double share(std::size_t part, std::size_t whole) {
+  return whole == 0 ? NAN : static_cast<double>(part) / static_cast<double>(whole);
 }
 
-// ", \"coverage\": {BIN: {scans, success_rate, wrong_poses}, ...}" over the scans whose coverage
-// is known (empty when none is).
-std::string coverage_json(const std::vector<const ScanResult*>& rs) {
-  std::string j;
+// {BIN: {scans, success_rate, wrong_poses}, ...} over the scans whose coverage is known.
+Json coverage_json(const std::vector<const ScanResult*>& rs) {
+  Json j = Json::object();
   for (const CoverageBin& b : kCoverageBins) {
     std::size_t n = 0, ok = 0, wrong = 0;
     for (const ScanResult* s : rs) {
@@ -153,22 +152,21 @@ std::string coverage_json(const std::vector<const ScanResult*>& rs) {
       ok += s->success ? 1 : 0;
       wrong += s->wrong ? 1 : 0;
     }
-    j += std::string(j.empty() ? "" : ", ") + json_string(b.name) +
-         ": {\"scans\": " + std::to_string(n) + ", \"success_rate\": " +
-         number(n == 0 ? NAN : static_cast<double>(ok) / static_cast<double>(n)) +
-         ", \"wrong_poses\": " + std::to_string(wrong) + "}";
+    j[b.name] = {{"scans", n}, {"success_rate", share(ok, n)}, {"wrong_poses", wrong}};
   }
-  return ", \"coverage\": {" + j + "}";
+  return j;
 }
 
 // {success_rate, mean_s, median_s, p90_s, p99_s, max_s, budget_exhausted,
-// median_translation_error_m, median_rotation_error_deg, ...}; the errors are medians over the
-// successful scans (null when none).
-std::string summary_json(const std::vector<const ScanResult*>& rs) {
+// median_translation_error_m, median_rotation_error_deg, wrong_poses, scans, coverage}; the
+// errors are medians over the successful scans (null when none).
+Json summary_json(const std::vector<const ScanResult*>& rs) {
   std::vector<double> time_s, t_err, r_err;
   std::size_t ok = 0, wrong = 0, exhausted = 0;
+  double total_s = 0.0;
   for (const ScanResult* s : rs) {
     time_s.push_back(s->r.time_ms.total * 1e-3);
+    total_s += time_s.back();
     if (s->wrong) ++wrong;
     if (s->r.budget_exhausted) ++exhausted;
     if (s->success) {
@@ -177,20 +175,20 @@ std::string summary_json(const std::vector<const ScanResult*>& rs) {
       r_err.push_back(s->rotation_error_deg);
     }
   }
-  double mean = 0.0;
-  for (double t : time_s) mean += t;
-  mean = time_s.empty() ? NAN : mean / static_cast<double>(time_s.size());
-  return "{\"success_rate\": " +
-         number(rs.empty() ? NAN : static_cast<double>(ok) / static_cast<double>(rs.size())) +
-         ", \"mean_s\": " + number(mean) + ", \"median_s\": " + number(platform::median(time_s)) +
-         ", \"p90_s\": " + number(platform::percentile(time_s, 0.9)) +
-         ", \"p99_s\": " + number(platform::percentile(time_s, 0.99)) +
-         ", \"max_s\": " + number(platform::percentile(time_s, 1.0)) +
-         ", \"budget_exhausted\": " + std::to_string(exhausted) +
-         ", \"median_translation_error_m\": " + number(platform::median(t_err)) +
-         ", \"median_rotation_error_deg\": " + number(platform::median(r_err)) +
-         ", \"wrong_poses\": " + std::to_string(wrong) +
-         ", \"scans\": " + std::to_string(rs.size()) + coverage_json(rs) + "}";
+  Json j;
+  j["success_rate"] = share(ok, rs.size());
+  j["mean_s"] = rs.empty() ? NAN : total_s / static_cast<double>(rs.size());
+  j["median_s"] = platform::median(time_s);
+  j["p90_s"] = platform::percentile(time_s, 0.9);
+  j["p99_s"] = platform::percentile(time_s, 0.99);
+  j["max_s"] = platform::percentile(time_s, 1.0);
+  j["budget_exhausted"] = exhausted;
+  j["median_translation_error_m"] = platform::median(t_err);
+  j["median_rotation_error_deg"] = platform::median(r_err);
+  j["wrong_poses"] = wrong;
+  j["scans"] = rs.size();
+  j["coverage"] = coverage_json(rs);
+  return j;
 }
 
 // RESULTS_DIR/profile.png, the paper's Fig. 8 (profiled performance in ms) per scan set: one bar
@@ -419,32 +417,32 @@ void run(const Options& o) {
     }
     return out;
   };
-  std::string j = "{\"pipelines\": {";
-  for (std::size_t q = 0; q < pipelines.size(); ++q) {
-    const std::string name = key(pipelines[q]);
-    const bool main = pipelines[q] == "ishot-voting";
+  Json j;
+  j["pipelines"] = Json::object();
+  for (const std::string& pipeline : pipelines) {
+    const std::string name = key(pipeline);
+    const bool main = pipeline == "ishot-voting";
     write_scans_csv(out_dir / (main ? std::string("scans.csv") : "scans-" + name + ".csv"),
                     of(name, nullptr));
     std::vector<ScanResult> mine_all;
     for (const ScanResult* r : of(name, nullptr)) mine_all.push_back(*r);
     write_profile_png(out_dir / (main ? std::string("profile.png") : "profile-" + name + ".png"),
                       sets, mine_all);
-    j += (q == 0 ? "" : ", ") + json_string(name) + ": {";
-    for (std::size_t s = 0; s < sets.size(); ++s) {
-      j += (s == 0 ? "" : ", ") + json_string(sets[s]) + ": " + summary_json(of(name, &sets[s]));
-    }
-    j += ", \"overall\": " + summary_json(of(name, nullptr)) + "}";
+    Json& per_set = j["pipelines"][name] = Json::object();
+    for (const std::string& set : sets) per_set[set] = summary_json(of(name, &set));
+    per_set["overall"] = summary_json(of(name, nullptr));
   }
   // The budget the times and successes were measured under (0 = unbounded): with a budget they
   // depend on the machine.
-  j += "}, \"time_budget_ms\": " + number(o.localize.config.time_budget_ms) + "}\n";
+  j["time_budget_ms"] = o.localize.config.time_budget_ms;
+  const std::string text = j.dump() + "\n";
   {
     std::ofstream out(out_dir / "results.json");
-    out << j;
+    out << text;
     if (!out) throw std::runtime_error((out_dir / "results.json").string() + ": cannot write");
   }
   if (o.json) {
-    std::fputs(j.c_str(), stdout);
+    std::fputs(text.c_str(), stdout);
     return;
   }
   // The paper's Table III, one block of rows per pipeline.

@@ -25,13 +25,6 @@ using ishot::test::CommandResult;
 using ishot::test::ishot_binary;
 using ishot::test::run_ishot;
 
-// The number after "key": in a flat JSON text (enough for these checks).
-double json_number(const std::string& json, const std::string& key) {
-  const std::size_t at = json.find("\"" + key + "\": ");
-  if (at == std::string::npos) return NAN;
-  return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
-}
-
 // Width and height from a PNG's signature and leading IHDR chunk (8-bit RGB, as report/png writes),
 // or {-1, -1} when the file is not such a PNG. tests/tools links no PNG decoder.
 std::array<long, 2> png_size(const fs::path& path) {
@@ -149,18 +142,24 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
                 (*dir_ / "results").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   // stdout; the progress lines on stderr are merged into r.out before it.
-  const std::size_t at = r.out.find("{\"pipelines\": {\"ishot-voting\": {\"gator\": {");
+  const std::size_t at = r.out.find("{\"pipelines\":");
   ASSERT_NE(at, std::string::npos) << r.out;
-  const std::string json = r.out.substr(at);
-  std::printf("%s", json.c_str());
-  for (const char* key :
-       {"\"pole\": {", "\"occlusion\": {", "\"overall\": {", "success_rate", "mean_s", "median_s",
-        "median_translation_error_m", "median_rotation_error_deg", "\"time_budget_ms\": 0}"}) {
-    EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+  const nlohmann::json json = nlohmann::json::parse(r.out.substr(at));
+  std::printf("%s\n", json.dump(1).c_str());
+  const nlohmann::json& voting = json["pipelines"]["ishot-voting"];
+  for (const char* set : {"gator", "pole", "occlusion", "overall"}) {
+    ASSERT_TRUE(voting.contains(set)) << set;
+    for (const char* key : {"success_rate", "mean_s", "median_s", "p90_s", "p99_s", "max_s",
+                            "budget_exhausted", "median_translation_error_m",
+                            "median_rotation_error_deg", "wrong_poses", "scans", "coverage"}) {
+      EXPECT_TRUE(voting[set].contains(key)) << set << " " << key;
+    }
   }
+  EXPECT_EQ(json["time_budget_ms"], 0.0);
+  EXPECT_EQ(voting["overall"]["scans"], 3);
   // Measured on tiny seed 3: all three localized (median 1.6 cm); before the localizer's looser
-  // grouping only pole was. overall = the last success_rate in the document.
-  const double overall = json_number(json.substr(json.find("\"overall\"")), "success_rate");
+  // grouping only pole was.
+  const double overall = voting["overall"]["success_rate"].get<double>();
   EXPECT_GE(overall, 1.0 / 3.0 - 1e-9) << json;
   EXPECT_TRUE(fs::exists(*dir_ / "results/scans.csv"));
   // The Fig. 8 profile: 900 px wide (BarChartConfig's default), 150 + 48 px per bar, four bars
@@ -173,10 +172,12 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
       run_ishot("eval-localization " + common() + " --verify-nearest --scans " +
                 (t / "pole").string() + " --json --out " + (*dir_ / "nearest").string());
   ASSERT_EQ(nearest.exit_code, 0) << nearest.out;
-  const std::size_t n_at = nearest.out.find("{\"pipelines\": {\"verify-nearest\": {\"pole\": {");
+  const std::size_t n_at = nearest.out.find("{\"pipelines\":");
   ASSERT_NE(n_at, std::string::npos) << nearest.out;
-  const double pole = json_number(json.substr(json.find("\"pole\"")), "success_rate");
-  EXPECT_GE(json_number(nearest.out.substr(n_at), "success_rate"), pole) << nearest.out;
+  const nlohmann::json n = nlohmann::json::parse(nearest.out.substr(n_at));
+  EXPECT_GE(n["pipelines"]["verify-nearest"]["pole"]["success_rate"].get<double>(),
+            voting["pole"]["success_rate"].get<double>())
+      << nearest.out;
 }
 
 // The paper's Table III in one run: every pipeline on the same scans, one JSON key each in the
@@ -189,23 +190,23 @@ TEST_F(LocalizeCli, EvalLocalizationRunsEveryPipelineOnTheSameScans) {
       (t / "occlusion").string() +
       " --pipelines ishot-voting,shot-global,gestalt-voting,delight --json --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  const std::size_t at = r.out.find("{\"pipelines\": {\"ishot-voting\": {");
+  const std::size_t at = r.out.find("{\"pipelines\":");
   ASSERT_NE(at, std::string::npos) << r.out;
-  const std::string json = r.out.substr(at);
-  std::size_t previous = 0;
-  for (const char* name : {"\"shot-global\": {", "\"gestalt-voting\": {", "\"delight\": {"}) {
-    const std::size_t key = json.find(name);
-    ASSERT_NE(key, std::string::npos) << name << "\n" << json;
-    EXPECT_GT(key, previous) << name;
-    previous = key;
-    // Each pipeline's block has both sets and the overall row.
-    const std::string block = json.substr(key);
-    EXPECT_EQ(block.find("\"gator\": {"), block.find('{') + 1) << name;
-    EXPECT_NE(block.find("\"overall\": {"), std::string::npos) << name;
-    const double rate = json_number(block, "success_rate");
+  // Ordered: the pipelines and the sets in the order given.
+  const nlohmann::ordered_json json = nlohmann::ordered_json::parse(r.out.substr(at));
+  std::vector<std::string> names;
+  for (const auto& [name, block] : json["pipelines"].items()) {
+    names.push_back(name);
+    // Each pipeline's block has both sets, in order, and the overall row.
+    std::vector<std::string> sets;
+    for (const auto& [set, summary] : block.items()) sets.push_back(set);
+    EXPECT_EQ(sets, (std::vector<std::string>{"gator", "occlusion", "overall"})) << name;
+    const double rate = block["overall"]["success_rate"].get<double>();
     EXPECT_GE(rate, 0.0) << name;
     EXPECT_LE(rate, 1.0) << name;
   }
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"ishot-voting", "shot-global", "gestalt-voting", "delight"}));
   EXPECT_TRUE(fs::exists(out / "scans.csv"));
   for (const char* name : {"shot-global", "gestalt-voting", "delight"}) {
     EXPECT_TRUE(fs::exists(out / ("scans-" + std::string(name) + ".csv"))) << name;

@@ -104,9 +104,13 @@ TEST(RealLocalizeCli, BalmYardSharedQueries) {
   EXPECT_LE(errors[errors.size() / 2], 0.15);  // the poses themselves are good to ~0.1-0.2 m
   // The JSON has the wrong poses and the coverage bins of every set.
   std::ifstream json(dir / "results" / "results.json");
-  const std::string j((std::istreambuf_iterator<char>(json)), std::istreambuf_iterator<char>());
-  EXPECT_NE(j.find("\"wrong_poses\": 0"), std::string::npos) << j;
-  EXPECT_NE(j.find("\"<50%\": {\"scans\": "), std::string::npos) << j;
+  const nlohmann::json j = nlohmann::json::parse(json);
+  const nlohmann::json& balm_set = j["pipelines"]["ishot-voting"]["balm"];
+  EXPECT_EQ(balm_set["wrong_poses"], 0) << j;
+  EXPECT_EQ(balm_set["coverage"]["<50%"]["scans"].get<int>() +
+                balm_set["coverage"]["50-70%"]["scans"].get<int>(),
+            low_coverage)
+      << j;
 
   // An off-route query (frame 145, 35 % coverage) without the search: not localized, and
   // `localize` says which gate refused each place it tried, one count per verification.
