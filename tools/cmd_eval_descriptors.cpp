@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include "calib/intensity_lut.hpp"
 #include "calib/trajectory.hpp"
@@ -31,7 +32,6 @@
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
 #include "tools/posed_cloud_options.hpp"
-#include "tools/replay_options.hpp"
 #include "workflow/map_inputs.hpp"
 
 namespace ishot::tools {
@@ -94,68 +94,51 @@ struct DescriptorRun {
   [[nodiscard]] std::size_t rows() const { return bits ? bits->size() : db->size(); }
 };
 
-std::string number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char text[32];
-  std::snprintf(text, sizeof text, "%.9g", v);
-  return text;
-}
-
-std::string optional_number(const std::optional<double>& v) {
-  return v ? number(*v) : std::string("null");
-}
+using Json = nlohmann::ordered_json;  // keys in the order written; NaN is written as null
 
 // The JSON document; `full` adds the counts and sizes (results.json), without them it is the
 // --json schema {"descriptors": {NAME: {SET: {auc, rel_auc_vs_shot, time_per_scan_s, curve}}}}.
-std::string results_json(const std::vector<DescriptorRun>& runs, const std::vector<QuerySet>& sets,
-                         const DescriptorRun* shot, std::size_t places, bool full,
-                         const std::string& settings = {}) {
-  std::string j = "{\"descriptors\": {";
-  for (std::size_t d = 0; d < runs.size(); ++d) {
-    const DescriptorRun& run = runs[d];
-    j += (d == 0 ? "" : ", ") + json_string(std::string(run.name.name)) + ": {";
+Json results_json(const std::vector<DescriptorRun>& runs, const std::vector<QuerySet>& sets,
+                  const DescriptorRun* shot, std::size_t places, bool full,
+                  const Json& settings = {}) {
+  Json j;
+  Json& descriptors = j["descriptors"] = Json::object();
+  for (const DescriptorRun& run : runs) {
+    Json& per_set = descriptors[std::string(run.name.name)] = Json::object();
     for (std::size_t s = 0; s < sets.size(); ++s) {
       const SetResult& r = run.sets[s];
       const auto rel = shot != nullptr
                            ? localizer::relative_auc(r.curve.auc, shot->sets[s].curve.auc)
                            : std::nullopt;
-      j += (s == 0 ? "" : ", ") + json_string(sets[s].name) + ": {";
-      j += "\"auc\": " + number(r.curve.auc);
-      j += ", \"rel_auc_vs_shot\": " + optional_number(rel);
-      j += ", \"time_per_scan_s\": " +
-           number(r.scans > 0 ? r.time_s / static_cast<double>(r.scans) : 0.0);
+      Json& e = per_set[sets[s].name];
+      e["auc"] = r.curve.auc;
+      e["rel_auc_vs_shot"] = rel ? Json(*rel) : Json(nullptr);
+      e["time_per_scan_s"] = r.scans > 0 ? r.time_s / static_cast<double>(r.scans) : 0.0;
       if (full) {
-        j += ", \"scans\": " + std::to_string(r.scans);
-        j += ", \"keypoints_per_scan\": " +
-             number(r.scans > 0 ? static_cast<double>(r.keypoints) / static_cast<double>(r.scans)
-                                : 0.0);
-        j += ", \"queries\": " + std::to_string(r.curve.queries);
-        j += ", \"true_positives\": " + std::to_string(r.curve.true_positives);
-        j += ", \"db_size\": " + std::to_string(run.rows());
-        j += ", \"per_scan\": [";
-        for (std::size_t k = 0; k < r.per_scan.size(); ++k) {
-          const auto& x = r.per_scan[k];
-          j += (k == 0 ? "{" : ", {") + std::string("\"scan\": ") + std::to_string(x.scan) +
-               ", \"reachable_places\": " + std::to_string(x.reachable_places) +
-               ", \"nearest_place_m\": " + number(x.nearest_place_m) +
-               ", \"queries\": " + std::to_string(x.queries) +
-               ", \"true_positives\": " + std::to_string(x.true_positives) + "}";
+        e["scans"] = r.scans;
+        e["keypoints_per_scan"] =
+            r.scans > 0 ? static_cast<double>(r.keypoints) / static_cast<double>(r.scans) : 0.0;
+        e["queries"] = r.curve.queries;
+        e["true_positives"] = r.curve.true_positives;
+        e["db_size"] = run.rows();
+        e["per_scan"] = Json::array();
+        for (const auto& x : r.per_scan) {
+          e["per_scan"].push_back({{"scan", x.scan},
+                                   {"reachable_places", x.reachable_places},
+                                   {"nearest_place_m", x.nearest_place_m},
+                                   {"queries", x.queries},
+                                   {"true_positives", x.true_positives}});
         }
-        j += "]";
       }
-      j += ", \"curve\": [";
-      for (std::size_t k = 0; k < r.curve.points.size(); ++k) {
-        const auto& p = r.curve.points[k];
-        j += (k == 0 ? "[" : ", [") + number(p.recall) + ", " + number(p.precision) + ", " +
-             number(p.tau) + "]";
-      }
-      j += "]}";
+      e["curve"] = Json::array();
+      for (const auto& p : r.curve.points) e["curve"].push_back({p.recall, p.precision, p.tau});
     }
-    j += "}";
   }
-  j += "}";
-  if (full) j += ", \"places\": " + std::to_string(places) + settings;
-  return j + "}\n";
+  if (full) {
+    j["places"] = places;
+    for (const auto& [key, value] : settings.items()) j[key] = value;
+  }
+  return j;
 }
 
 struct Options {
@@ -179,27 +162,30 @@ struct Options {
   localizer::FeatureConfig features;
 };
 
-// The knobs of this run, so that a results.json says what it measured.
-std::string settings_json(const Options& o, const localizer::FeatureConfig& features) {
+// The knobs of this run, so that a results.json says what it measured: tp_radius_m and
+// settings {...}.
+Json settings_json(const Options& o, const localizer::FeatureConfig& features) {
   const localizer::IssConfig& iss = features.iss;
   const auto setting = [](double v) {  // the configs are float: 1.2, not 1.20000005
     char text[32];
     std::snprintf(text, sizeof text, "%.7g", v);
-    return std::string(text);
+    return std::strtod(text, nullptr);
   };
-  const std::string places = o.map.empty()
-                                 ? ", \"place_window_m\": " + setting(o.path.window_m)
-                                 : ", \"place_half_window_s\": " +
-                                       setting(static_cast<double>(o.places.half_window_ns) * 1e-9);
-  return ", \"tp_radius_m\": " + setting(o.tp_radius_m) +
-         ", \"settings\": {\"place_spacing_m\": " + setting(o.places.spacing_m) + places +
-         ", \"iss_non_max_radius_m\": " + setting(iss.non_max_radius_m) +
-         ", \"iss_border_radius_m\": " + setting(iss.border_radius_m) +
-         ", \"iss_min_l3_over_l1\": " + setting(iss.min_l3_over_l1) +
-         ", \"iss_density_radius_m\": " + setting(iss.density_radius_m) +
-         ", \"intensity_weight\": " + setting(features.ishot.intensity_weight) +
-         ", \"intensity_scale\": " + setting(features.ishot.intensity_scale) +
-         ", \"calibrated_intensity_scale\": " + setting(features.calibrated_intensity_scale) + "}";
+  Json s;
+  s["place_spacing_m"] = setting(o.places.spacing_m);
+  if (o.map.empty()) {
+    s["place_window_m"] = setting(o.path.window_m);
+  } else {
+    s["place_half_window_s"] = setting(static_cast<double>(o.places.half_window_ns) * 1e-9);
+  }
+  s["iss_non_max_radius_m"] = setting(iss.non_max_radius_m);
+  s["iss_border_radius_m"] = setting(iss.border_radius_m);
+  s["iss_min_l3_over_l1"] = setting(iss.min_l3_over_l1);
+  s["iss_density_radius_m"] = setting(iss.density_radius_m);
+  s["intensity_weight"] = setting(features.ishot.intensity_weight);
+  s["intensity_scale"] = setting(features.ishot.intensity_scale);
+  s["calibrated_intensity_scale"] = setting(features.calibrated_intensity_scale);
+  return {{"tp_radius_m", setting(o.tp_radius_m)}, {"settings", s}};
 }
 
 // The map's places (world frame) with the sensor position each was seen from.
@@ -463,7 +449,8 @@ void run(const Options& o) {
   {
     const fs::path json_path = out_dir / "results.json";
     std::ofstream out(json_path);
-    out << results_json(runs, sets, shot, places.size(), true, settings_json(o, features));
+    out << results_json(runs, sets, shot, places.size(), true, settings_json(o, features)).dump()
+        << "\n";
     if (!out) throw std::runtime_error(json_path.string() + ": cannot write");
   }
   std::fprintf(stderr,
@@ -472,7 +459,7 @@ void run(const Options& o) {
                places.size(), map.points, map_assembly_s, place_keypoints, flagged_scans,
                out_dir.c_str());
   if (o.json) {
-    std::fputs(results_json(runs, sets, shot, places.size(), false).c_str(), stdout);
+    std::puts(results_json(runs, sets, shot, places.size(), false).dump().c_str());
     return;
   }
   std::printf("%-13s %-10s %8s %10s %12s %10s %9s %8s\n", "descriptor", "set", "AUC", "rel.AUC",

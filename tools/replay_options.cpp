@@ -1,6 +1,5 @@
 #include "tools/replay_options.hpp"
 
-#include <cstdio>
 #include <stdexcept>
 
 namespace ishot::tools {
@@ -55,23 +54,6 @@ driver::CaptureReplayConfig ReplayOptions::to_config() const {
   config.points.min_range_m = min_range_m;
   config.points.max_range_m = max_range_m;
   return config;
-}
-
-std::string json_string(const std::string& text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
 }
 
 }  // namespace ishot::tools

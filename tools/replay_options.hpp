@@ -24,7 +24,4 @@ struct ReplayOptions {
   [[nodiscard]] driver::CaptureReplayConfig to_config() const;
 };
 
-// Minimal JSON string escaping for the --json outputs.
-[[nodiscard]] std::string json_string(const std::string& text);
-
 }  // namespace ishot::tools

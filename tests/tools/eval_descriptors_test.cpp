@@ -2,6 +2,7 @@
 // scan): the --json schema, values finite and in range, the files written, and exit code 2 with
 // a message that names the problem for bad input.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -24,99 +25,13 @@ using ishot::test::CommandResult;
 using ishot::test::ishot_binary;
 using ishot::test::run_ishot;
 
-// A minimal JSON reader (objects, arrays, numbers, strings without escapes, null, true/false):
-// enough to check the command's output structurally.
-struct Json {
-  enum class Type { kNull, kBool, kNumber, kString, kArray, kObject } type = Type::kNull;
-  double number = 0.0;
-  std::string text;
-  std::vector<Json> items;
-  std::map<std::string, Json> members;
-  std::vector<std::string> keys;  // in document order
-};
+using Json = nlohmann::ordered_json;  // keys in document order
 
-class JsonParser {
- public:
-  explicit JsonParser(std::string text) : s_(std::move(text)) {}
-  Json parse() {
-    Json v = value();
-    space();
-    if (i_ != s_.size()) fail("trailing characters");
-    return v;
-  }
-
- private:
-  [[noreturn]] void fail(const std::string& what) const {
-    throw std::runtime_error("JSON: " + what + " at offset " + std::to_string(i_));
-  }
-  void space() {
-    while (i_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[i_])) != 0) ++i_;
-  }
-  bool eat(char c) {
-    space();
-    if (i_ < s_.size() && s_[i_] == c) {
-      ++i_;
-      return true;
-    }
-    return false;
-  }
-  std::string string() {
-    if (!eat('"')) fail("expected a string");
-    const std::size_t end = s_.find('"', i_);
-    if (end == std::string::npos) fail("unterminated string");
-    std::string out = s_.substr(i_, end - i_);
-    i_ = end + 1;
-    return out;
-  }
-  Json value() {
-    space();
-    Json v;
-    if (i_ >= s_.size()) fail("unexpected end");
-    const char c = s_[i_];
-    if (c == '{') {
-      ++i_;
-      v.type = Json::Type::kObject;
-      if (eat('}')) return v;
-      do {
-        const std::string key = string();
-        if (!eat(':')) fail("expected ':'");
-        if (v.members.count(key) != 0) fail("duplicate key " + key);
-        v.keys.push_back(key);
-        v.members[key] = value();
-      } while (eat(','));
-      if (!eat('}')) fail("expected '}'");
-    } else if (c == '[') {
-      ++i_;
-      v.type = Json::Type::kArray;
-      if (eat(']')) return v;
-      do {
-        v.items.push_back(value());
-      } while (eat(','));
-      if (!eat(']')) fail("expected ']'");
-    } else if (c == '"') {
-      v.type = Json::Type::kString;
-      v.text = string();
-    } else if (s_.compare(i_, 4, "null") == 0) {
-      i_ += 4;
-    } else if (s_.compare(i_, 4, "true") == 0 || s_.compare(i_, 5, "false") == 0) {
-      v.type = Json::Type::kBool;
-      i_ += s_[i_] == 't' ? 4 : 5;
-    } else {
-      std::size_t used = 0;
-      try {
-        v.number = std::stod(s_.substr(i_), &used);
-      } catch (const std::exception&) {
-        fail("expected a value");
-      }
-      v.type = Json::Type::kNumber;
-      i_ += used;
-    }
-    return v;
-  }
-
-  std::string s_;
-  std::size_t i_ = 0;
-};
+std::vector<std::string> keys_of(const Json& object) {
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : object.items()) keys.push_back(key);
+  return keys;
+}
 
 std::string read_all(const fs::path& path) {
   std::ifstream in(path);
@@ -178,10 +93,10 @@ std::string* EvalDescriptors::simulate_log_ = nullptr;
 bool EvalDescriptors::simulated_ = false;
 
 void expect_fraction(const Json& v, const std::string& what) {
-  ASSERT_EQ(v.type, Json::Type::kNumber) << what;
-  EXPECT_TRUE(std::isfinite(v.number)) << what;
-  EXPECT_GE(v.number, 0.0) << what;
-  EXPECT_LE(v.number, 1.0) << what;
+  ASSERT_TRUE(v.is_number()) << what;
+  EXPECT_TRUE(std::isfinite(v.get<double>())) << what;
+  EXPECT_GE(v.get<double>(), 0.0) << what;
+  EXPECT_LE(v.get<double>(), 1.0) << what;
 }
 
 TEST_F(EvalDescriptors, JsonSchemaValuesAndFilesOnTheTinyScenario) {
@@ -193,48 +108,47 @@ TEST_F(EvalDescriptors, JsonSchemaValuesAndFilesOnTheTinyScenario) {
                                   ishot::test::temp_dir());
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.err.find("eval-descriptors"), std::string::npos) << r.err;  // progress on stderr
-  const Json root = JsonParser(r.out).parse();
-  ASSERT_EQ(root.type, Json::Type::kObject);
-  ASSERT_EQ(root.keys, std::vector<std::string>{"descriptors"});
-  const Json& descriptors = root.members.at("descriptors");
-  ASSERT_EQ(descriptors.keys,
+  const Json root = Json::parse(r.out);
+  ASSERT_TRUE(root.is_object());
+  ASSERT_EQ(keys_of(root), std::vector<std::string>{"descriptors"});
+  const Json& descriptors = root.at("descriptors");
+  ASSERT_EQ(keys_of(descriptors),
             (std::vector<std::string>{"shot", "ishot", "ishot-c", "fpfh", "usc"}));
-  for (const std::string& name : descriptors.keys) {
-    const Json& d = descriptors.members.at(name);
-    ASSERT_EQ(d.keys, (std::vector<std::string>{"gator", "pole"})) << name;
-    for (const std::string& set : d.keys) {
+  for (const std::string& name : keys_of(descriptors)) {
+    const Json& d = descriptors.at(name);
+    ASSERT_EQ(keys_of(d), (std::vector<std::string>{"gator", "pole"})) << name;
+    for (const std::string& set : keys_of(d)) {
       const std::string what = name + "/" + set;
-      const Json& s = d.members.at(set);
-      ASSERT_EQ(s.keys,
+      const Json& s = d.at(set);
+      ASSERT_EQ(keys_of(s),
                 (std::vector<std::string>{"auc", "rel_auc_vs_shot", "time_per_scan_s", "curve"}))
           << what;
-      expect_fraction(s.members.at("auc"), what + " auc");
-      const Json& rel = s.members.at("rel_auc_vs_shot");
-      const double shot_auc =
-          descriptors.members.at("shot").members.at(set).members.at("auc").number;
+      expect_fraction(s.at("auc"), what + " auc");
+      const Json& rel = s.at("rel_auc_vs_shot");
+      const double shot_auc = descriptors.at("shot").at(set).at("auc").get<double>();
       if (shot_auc > 0.0) {
-        ASSERT_EQ(rel.type, Json::Type::kNumber) << what;
-        EXPECT_NEAR(rel.number, s.members.at("auc").number / shot_auc - 1.0, 1e-6) << what;
+        ASSERT_TRUE(rel.is_number()) << what;
+        EXPECT_NEAR(rel.get<double>(), s.at("auc").get<double>() / shot_auc - 1.0, 1e-6) << what;
       } else {
-        EXPECT_EQ(rel.type, Json::Type::kNull) << what;
+        EXPECT_TRUE(rel.is_null()) << what;
       }
-      const Json& time = s.members.at("time_per_scan_s");
-      ASSERT_EQ(time.type, Json::Type::kNumber) << what;
-      EXPECT_GT(time.number, 0.0) << what;
-      EXPECT_LT(time.number, 600.0) << what;
-      const Json& curve = s.members.at("curve");
-      ASSERT_EQ(curve.type, Json::Type::kArray) << what;
-      ASSERT_FALSE(curve.items.empty()) << what;
+      const Json& time = s.at("time_per_scan_s");
+      ASSERT_TRUE(time.is_number()) << what;
+      EXPECT_GT(time.get<double>(), 0.0) << what;
+      EXPECT_LT(time.get<double>(), 600.0) << what;
+      const Json& curve = s.at("curve");
+      ASSERT_TRUE(curve.is_array()) << what;
+      ASSERT_FALSE(curve.empty()) << what;
       double previous_tau = -1.0, previous_recall = -1.0;
-      for (const Json& point : curve.items) {
-        ASSERT_EQ(point.items.size(), 3u) << what;
-        for (const Json& v : point.items) expect_fraction(v, what + " curve");
-        EXPECT_GT(point.items[2].number, previous_tau) << what;     // tau increases
-        EXPECT_GE(point.items[0].number, previous_recall) << what;  // so recall never falls
-        previous_tau = point.items[2].number;
-        previous_recall = point.items[0].number;
+      for (const Json& point : curve) {
+        ASSERT_EQ(point.size(), 3u) << what;
+        for (const Json& v : point) expect_fraction(v, what + " curve");
+        EXPECT_GT(point[2].get<double>(), previous_tau) << what;     // tau increases
+        EXPECT_GE(point[0].get<double>(), previous_recall) << what;  // so recall never falls
+        previous_tau = point[2].get<double>();
+        previous_recall = point[0].get<double>();
       }
-      EXPECT_DOUBLE_EQ(curve.items.back().items[2].number, 1.0) << what;  // sweep ends at 1
+      EXPECT_DOUBLE_EQ(curve.back()[2].get<double>(), 1.0) << what;  // sweep ends at 1
     }
   }
   for (const char* file : {"pr_gator.csv", "pr_pole.csv", "pr_gator.png", "pr_pole.png"}) {
@@ -243,14 +157,14 @@ TEST_F(EvalDescriptors, JsonSchemaValuesAndFilesOnTheTinyScenario) {
   const std::string csv = read_all(results / "pr_gator.csv");
   EXPECT_EQ(csv.rfind("descriptor,tau,accepted,true_positives,recall,precision\n", 0), 0u);
   // results.json: the same numbers plus the counts.
-  const Json full = JsonParser(read_all(results / "results.json")).parse();
-  const Json& shot_gator = full.members.at("descriptors").members.at("shot").members.at("gator");
-  EXPECT_DOUBLE_EQ(shot_gator.members.at("auc").number,
-                   descriptors.members.at("shot").members.at("gator").members.at("auc").number);
-  EXPECT_EQ(shot_gator.members.at("scans").number, 1.0);
-  EXPECT_GT(shot_gator.members.at("keypoints_per_scan").number, 0.0);
-  EXPECT_GT(shot_gator.members.at("db_size").number, 0.0);
-  EXPECT_GT(full.members.at("places").number, 0.0);
+  const Json full = Json::parse(read_all(results / "results.json"));
+  const Json& shot_gator = full.at("descriptors").at("shot").at("gator");
+  EXPECT_DOUBLE_EQ(shot_gator.at("auc").get<double>(),
+                   descriptors.at("shot").at("gator").at("auc").get<double>());
+  EXPECT_EQ(shot_gator.at("scans").get<double>(), 1.0);
+  EXPECT_GT(shot_gator.at("keypoints_per_scan").get<double>(), 0.0);
+  EXPECT_GT(shot_gator.at("db_size").get<double>(), 0.0);
+  EXPECT_GT(full.at("places").get<double>(), 0.0);
 }
 
 // nbld-hamming matches NBLD's bits by differing bits: for 0/1 rows that is the squared Euclidean
@@ -263,22 +177,22 @@ TEST_F(EvalDescriptors, NbldHammingFindsTheNeighboursOfTheFloatMatching) {
                     "--json --out " + results.string(),
                 ishot::test::temp_dir());
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  const Json full = JsonParser(read_all(results / "results.json")).parse();
-  const Json& descriptors = full.members.at("descriptors");
-  ASSERT_EQ(descriptors.keys, (std::vector<std::string>{"nbld", "nbld-hamming"}));
+  const Json full = Json::parse(read_all(results / "results.json"));
+  const Json& descriptors = full.at("descriptors");
+  ASSERT_EQ(keys_of(descriptors), (std::vector<std::string>{"nbld", "nbld-hamming"}));
   for (const char* set : {"gator", "pole"}) {
     SCOPED_TRACE(set);
-    const Json& floats = descriptors.members.at("nbld").members.at(set);
-    const Json& bits = descriptors.members.at("nbld-hamming").members.at(set);
-    EXPECT_GT(floats.members.at("queries").number, 0.0);
-    EXPECT_EQ(bits.members.at("queries").number, floats.members.at("queries").number);
-    EXPECT_EQ(bits.members.at("true_positives").number, floats.members.at("true_positives").number);
-    EXPECT_EQ(bits.members.at("db_size").number, floats.members.at("db_size").number);
+    const Json& floats = descriptors.at("nbld").at(set);
+    const Json& bits = descriptors.at("nbld-hamming").at(set);
+    EXPECT_GT(floats.at("queries").get<double>(), 0.0);
+    EXPECT_EQ(bits.at("queries").get<double>(), floats.at("queries").get<double>());
+    EXPECT_EQ(bits.at("true_positives").get<double>(), floats.at("true_positives").get<double>());
+    EXPECT_EQ(bits.at("db_size").get<double>(), floats.at("db_size").get<double>());
     // At tau <= 1 both accept every query: the same recall and precision.
-    const Json& f_end = floats.members.at("curve").items.back();
-    const Json& b_end = bits.members.at("curve").items.back();
-    EXPECT_DOUBLE_EQ(b_end.items[0].number, f_end.items[0].number);
-    EXPECT_DOUBLE_EQ(b_end.items[1].number, f_end.items[1].number);
+    const Json& f_end = floats.at("curve").back();
+    const Json& b_end = bits.at("curve").back();
+    EXPECT_DOUBLE_EQ(b_end[0].get<double>(), f_end[0].get<double>());
+    EXPECT_DOUBLE_EQ(b_end[1].get<double>(), f_end[1].get<double>());
   }
 }
 
@@ -376,21 +290,16 @@ TEST(EvalDescriptorsReal, BalmYardFromPosedClouds) {
           out.string(),
       ishot::test::temp_dir());
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const Json j = JsonParser(r.out).parse();
-  const Json& ishot = j.members.at("descriptors").members.at("ishot").members.at("dev");
-  const Json& shot = j.members.at("descriptors").members.at("shot").members.at("dev");
-  EXPECT_NEAR(ishot.members.at("auc").number, 0.0549, 0.002);
-  EXPECT_NEAR(shot.members.at("auc").number, 0.0519, 0.002);
-  EXPECT_GT(ishot.members.at("rel_auc_vs_shot").number, 0.03);
-  const Json full = JsonParser(read_all(out / "results.json")).parse();
-  EXPECT_EQ(full.members.at("places").number, 43);
-  EXPECT_NEAR(full.members.at("settings").members.at("intensity_scale").number, 531, 10);
-  EXPECT_EQ(full.members.at("descriptors")
-                .members.at("shot")
-                .members.at("dev")
-                .members.at("scans")
-                .number,
-            17);
+  const Json j = Json::parse(r.out);
+  const Json& ishot = j.at("descriptors").at("ishot").at("dev");
+  const Json& shot = j.at("descriptors").at("shot").at("dev");
+  EXPECT_NEAR(ishot.at("auc").get<double>(), 0.0549, 0.002);
+  EXPECT_NEAR(shot.at("auc").get<double>(), 0.0519, 0.002);
+  EXPECT_GT(ishot.at("rel_auc_vs_shot").get<double>(), 0.03);
+  const Json full = Json::parse(read_all(out / "results.json"));
+  EXPECT_EQ(full.at("places").get<double>(), 43);
+  EXPECT_NEAR(full.at("settings").at("intensity_scale").get<double>(), 531, 10);
+  EXPECT_EQ(full.at("descriptors").at("shot").at("dev").at("scans").get<double>(), 17);
 }
 
 TEST_F(EvalDescriptorsInput, HelpStatesDefaultsAndUnits) {
