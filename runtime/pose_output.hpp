@@ -2,7 +2,8 @@
 // Where the runtime's poses go (config::Outputs): a JSON line on stdout, a CSV or TUM file and a
 // UDP datagram, each with time, pose (map frame: x y z [m], quaternion qx qy qz qw), place,
 // probability and latency; and the health line (JSON on stderr). Runs on the supervisor thread,
-// never in a stage. Formats into fixed buffers; a failed write is counted, not fatal.
+// never in a stage. Formats into fixed buffers (by hand, not with nlohmann-json as the offline
+// reports are: a line per scan must not allocate); a failed write is counted, not fatal.
 #include <cstdint>
 #include <cstdio>
 #include <string>

@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
 #include "driver/io/cloud_writer.hpp"
 #include "tools/commands.hpp"
 #include "tools/replay_options.hpp"
@@ -43,13 +45,9 @@ void add_decode_command(CLI::App& app) {
       driver::write_cloud(out / name, cloud, format);
     });
     if (o->json) {
-      std::printf("{\"frames\": %llu, \"points_per_frame\": [",
-                  static_cast<unsigned long long>(s.frames));
-      for (std::size_t i = 0; i < s.points_per_frame.size(); ++i) {
-        std::printf("%s%llu", i ? ", " : "",
-                    static_cast<unsigned long long>(s.points_per_frame[i]));
-      }
-      std::printf("]}\n");
+      const nlohmann::ordered_json j{{"frames", s.frames},
+                                     {"points_per_frame", s.points_per_frame}};
+      std::puts(j.dump().c_str());
     } else {
       uint64_t points = 0;
       for (const uint64_t n : s.points_per_frame) points += n;

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "calib/intensity_evaluation.hpp"
@@ -46,12 +48,11 @@ void add_eval_calibration_command(CLI::App& app) {
     const calib::CalibrationError e =
         calib::evaluate_intensity_lut(learned, truth, hist_path.empty() ? nullptr : &hist);
     if (o->json) {
-      std::printf("{\"mean_abs_error\": %.6f, \"per_beam\": [", e.mean_abs_error);
-      for (std::size_t b = 0; b < e.per_beam.size(); ++b) {
-        std::printf("%s%.6f", b == 0 ? "" : ", ", e.per_beam[b]);
-      }
-      std::printf("], \"weighted_by\": \"%s\"}\n",
-                  e.weighted_by_observed ? "observed" : "raw_0_100");
+      const nlohmann::ordered_json j{
+          {"mean_abs_error", e.mean_abs_error},
+          {"per_beam", e.per_beam},
+          {"weighted_by", e.weighted_by_observed ? "observed" : "raw_0_100"}};
+      std::puts(j.dump().c_str());
       return;
     }
     std::printf("mean abs error   %.4f (on [0, 1], %s)\n", e.mean_abs_error,

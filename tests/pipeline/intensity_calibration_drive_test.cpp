@@ -3,6 +3,7 @@
 // true per-beam curves; a drive with an encoder gap and a trajectory that does not cover it.
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -179,10 +180,10 @@ TEST(IntensityCalibrationDrive, CommandsWriteLutHistogramJsonAndPng) {
                            (out / "eval.json").string();
   ASSERT_EQ(std::system(eval.c_str()), 0);
   std::ifstream in(out / "eval.json");
-  const std::string json((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  EXPECT_NE(json.find("\"mean_abs_error\": 0.0"), std::string::npos) << json;
-  EXPECT_NE(json.find("\"per_beam\": ["), std::string::npos) << json;
-  EXPECT_NE(json.find("\"weighted_by\": \"observed\""), std::string::npos) << json;
+  const nlohmann::json json = nlohmann::json::parse(in);
+  EXPECT_LT(json["mean_abs_error"].get<double>(), 0.1) << json;
+  EXPECT_EQ(json["per_beam"].size(), 16u) << json;
+  EXPECT_EQ(json["weighted_by"], "observed") << json;
   const std::string plot = ishot.string() + " plot-calibration " +
                            (out / "intensity.yaml").string() + " --truth " +
                            (scenario_dir() / "truth" / "intensity.yaml").string() + " --out " +

@@ -59,8 +59,11 @@ TEST_F(Cli, DecodeWritesOneFilePerRotation) {
       run("decode --json --out " + (dir / "csv").string() + " " + pcap.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   // VeloView's expectations for this file: 52 frames, 5736 points in frame 0, 274 in frame 51.
-  EXPECT_EQ(r.out.rfind("{\"frames\": 52, \"points_per_frame\": [5736, ", 0), 0u) << r.out;
-  EXPECT_NE(r.out.find(", 274]}"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["frames"], 52) << r.out;
+  ASSERT_EQ(j["points_per_frame"].size(), 52u) << r.out;
+  EXPECT_EQ(j["points_per_frame"][0], 5736) << r.out;
+  EXPECT_EQ(j["points_per_frame"][51], 274) << r.out;
   std::size_t files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir / "csv"))
     files += e.path().extension() == ".csv";
