@@ -1,5 +1,5 @@
 #pragma once
-// The spinning mount's geometry and encoder model (issue 4): where the motor sits on the vehicle,
+// The spinning mount's geometry and encoder model: where the motor sits on the vehicle,
 // the axis it turns about, how encoder counts become an angle, where the LiDAR sits on the
 // turning head, and the encoder-LiDAR clock offset.
 //   p_base = T_base_mount * R(motor_axis, theta) * T_mount_lidar * p_lidar

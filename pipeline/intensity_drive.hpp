@@ -1,5 +1,5 @@
 #pragma once
-// Calibration drive -> intensity observations -> calib::IntensityCalibrator (issue 4): the
+// Calibration drive -> intensity observations -> calib::IntensityCalibrator: the
 // pipeline stage between assemble_stream (drive mode, world frame with the trajectory) and the
 // EM in calib/. Used by `ishot calibrate-intensity`. Setup errors (files, a trajectory covering
 // none of the recording) throw the readers' / AssemblyError; data problems come back as warnings.

@@ -1,5 +1,5 @@
 #pragma once
-// Encoder-synced scan assembly and deskew (issue 4, docs/assembly.md). Reads one recording (LiDAR
+// Encoder-synced scan assembly and deskew (docs/assembly.md). Reads one recording (LiDAR
 // data + encoder datagrams in one pcap), gives every point the mount angle interpolated at its
 // own time and, with a trajectory, the vehicle pose at its own time:
 //   p_base  = T_base_mount * R(motor_axis, theta(t)) * T_mount_lidar * p_lidar

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -16,6 +17,7 @@ using report::Rgb;
 
 constexpr Rgb kPlace{200, 30, 30}, kPath{40, 150, 60}, kKeypoint{30, 90, 220};
 constexpr Rgb kEstimate{220, 0, 200}, kTruth{0, 170, 80}, kTop{240, 140, 0}, kText{0, 0, 0};
+constexpr Rgb kNearest{0, 70, 30};  // the place nearest the truth: darker than the scan drawn on it
 
 // The ground plane: u, v on it, from the places' mean up axis (their base frames' z).
 struct Ground {
@@ -139,9 +141,8 @@ void write_map_picture(const localizer::PlaceDbView& db, const std::filesystem::
     const Eigen::Vector2d c = g.uv(db.T_world_base(p).translation());
     image.ring(c.x(), c.y(), 5.0, 2, kPlace);
     const auto [x, y] = image.pixel(c.x(), c.y());
-    if (std::none_of(labelled.begin(), labelled.end(), [&](const auto& l) {
-          return std::hypot(l.first - x, l.second - y) < 40.0;
-        })) {
+    if (std::none_of(labelled.begin(), labelled.end(),
+                     [&](const auto& l) { return std::hypot(l.first - x, l.second - y) < 40.0; })) {
       labelled.emplace_back(x, y);
       image.label(c.x(), c.y(), std::to_string(db.place_id[p]), kPlace, 10.0);
     }
@@ -196,10 +197,25 @@ void write_localize_picture(const localizer::PlaceDbView& db, const localizer::C
     image.label(c.x(), c.y(), format("%.0f P=%.2f", r.top_places[k].place_id, p), kTop,
                 radius_px + 6.0, dy_px);
   }
+  std::string truth_text = "NO TRUTH GIVEN";
   if (truth) {
     draw_scan(image, scan, *truth, g, kTruth, config.max_scan_points);
     const Eigen::Vector2d t = g.uv(truth->translation());
     image.cross(t.x(), t.y(), 9, 3, kTruth);
+    truth_text = "SCAN AT THE TRUE POSE";
+    // The map's place nearest the truth: was the right place there to be voted for?
+    std::size_t nearest = 0;
+    double nearest_m = 1e300;
+    for (std::size_t p = 0; p < db.place_count(); ++p) {
+      const double d = (db.T_world_base(p).translation() - truth->translation()).norm();
+      if (d < nearest_m) std::tie(nearest, nearest_m) = std::pair{p, d};
+    }
+    if (db.place_count() > 0) {
+      const Eigen::Vector2d c = g.uv(db.T_world_base(nearest).translation());
+      image.ring(c.x(), c.y(), 10.0, 4, kNearest);
+      truth_text += format(", NEAREST PLACE %.0f (DARK RING) %.1f M FROM IT", db.place_id[nearest],
+                           nearest_m);
+    }
   }
   if (r.success) {
     draw_scan(image, scan, r.T_map_base, g, kEstimate, config.max_scan_points);
@@ -217,7 +233,7 @@ void write_localize_picture(const localizer::PlaceDbView& db, const localizer::C
   const localizer::Refusals& f = r.refused;
   const std::pair<Rgb, std::string> legend[] = {
       {kEstimate, status + (r.success ? " (SCAN AT THE ACCEPTED POSE)" : "")},
-      {kTruth, truth ? "SCAN AT THE TRUE POSE" : "NO TRUTH GIVEN"},
+      {kTruth, truth_text},
       {kTop, format("VOTE: TOP PLACES, RING SIZED BY POSTERIOR, %.0f KEYPOINTS, %.0f DESCRIBED",
                     r.keypoints, r.described)},
       {kText, format("ICP RESIDUAL %.4f M2, FITNESS %.3f M2, FREE SPACE %.1f %%", r.icp_residual_m2,

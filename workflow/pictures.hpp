@@ -33,8 +33,9 @@ void write_map_picture(const localizer::PlaceDbView& db, const std::filesystem::
 
 // One scan's localization: the map around the accepted pose, the truth and the vote's top places
 // (rings sized by posterior, labelled with id and posterior), the scan's points at the accepted
-// pose and at the truth where known, and a legend with the status, the gates' measures and the
-// refusals. `scan` in its base frame, as given to localize().
+// pose and at the truth where known with the map's place nearest the truth, and a legend with
+// the status, the gates' measures and the refusals. `scan` in its base frame, as given to
+// localize().
 void write_localize_picture(const localizer::PlaceDbView& db, const localizer::Cloud& scan,
                             const localizer::LocalizeResult& result,
                             const std::optional<Eigen::Isometry3d>& truth_map_base,

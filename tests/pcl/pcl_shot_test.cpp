@@ -34,7 +34,7 @@ using namespace ishot::localizer;
 
 constexpr float kRadiusM = 7.0f;
 constexpr float kRangeM = 40.0f;
-constexpr double kTolerance = 0.05;  // L2 distance of unit rows (the brief's example)
+constexpr double kTolerance = 0.05;  // L2 distance of unit rows
 constexpr int kBins = 11;
 constexpr int kVolumes = 32;
 

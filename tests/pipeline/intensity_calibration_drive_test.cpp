@@ -1,4 +1,4 @@
-// Acceptance (issue 4, intensity calibration): the simulated tiny calibration drive through the
+// The intensity calibration end to end: the simulated tiny calibration drive through the
 // real assembly (pipeline/intensity_drive.hpp) and the EM; learned tables against the simulator's
 // true per-beam curves; a drive with an encoder gap and a trajectory that does not cover it.
 #include <gtest/gtest.h>
@@ -101,7 +101,7 @@ TEST(IntensityCalibrationDrive, RecoversTheCurvesAndReducesMaterialSpread) {
       cal.result.iterations, e.mean_abs_error);
   RecordProperty("mae", std::to_string(e.mean_abs_error));
   EXPECT_LT(e.mean_abs_error, 0.03);
-  // The across-beam spread of one material drops at least 3x (issue 4), at the reflectivities
+  // The across-beam spread of one material drops at least 3x, at the reflectivities
   // of the site's common ground and wall materials (0.2, 0.35) and a bright one (0.5). (One test
   // with the curves: ctest runs every case in its own process, and the drive is the cost.)
   for (const double rho : {0.2, 0.35, 0.5}) {

@@ -21,7 +21,7 @@ using ishot::test::run_ishot;
 
 // workflow/pictures.cpp's colours.
 constexpr Rgb kPlace{200, 30, 30}, kKeypoint{30, 90, 220}, kEstimate{220, 0, 200},
-    kTruth{0, 170, 80}, kTop{240, 140, 0};
+    kTruth{0, 170, 80}, kTop{240, 140, 0}, kNearest{0, 70, 30};
 
 std::size_t pixels_of(const fs::path& png, Rgb colour) {
   const ishot::report::Image image = ishot::report::read_png(png);
@@ -87,6 +87,7 @@ TEST_F(PictureCli, EvalPlotsOnlyTheScansThatFailed) {
   ASSERT_TRUE(fs::exists(failed)) << r.out;
   EXPECT_GT(pixels_of(failed, kTruth), 5000u) << "the scan at its true pose";
   EXPECT_LT(pixels_of(failed, kEstimate), 400u) << "no accepted pose: only its legend swatch";
+  EXPECT_GT(pixels_of(failed, kNearest), 100u) << "the ring on the place nearest the truth";
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// The real-data acceptance of issue 6: a map from KITTI odometry 00 frames 0, 94 and 198 (one
+// Localization on real data: a map from KITTI odometry 00 frames 0, 94 and 198 (one
 // place per frame, world = cam0 of frame 0, LiDAR pose = P_i * Tr) localizes the queries 3, 5, 95
 // and 199 to the right place with the pose within 0.5 m of the ground truth. Also: the database
 // survives a file round trip (mmap) unchanged in behaviour, the same seed gives the same pose bit

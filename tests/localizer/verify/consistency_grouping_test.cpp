@@ -278,7 +278,7 @@ double cpu_ms() {
   return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
-// The cost of one candidate at the brief's size: 300 scan x 350 place SHOT rows, 30% right.
+// The cost of one candidate at a full scan's size: 300 scan x 350 place SHOT rows, 30% right.
 TEST(ConsistencyGrouping, CandidateCostAt300x350) {
   platform::ThreadFactory factory;
   platform::WorkerPool pool(factory, {.workers = 1});
