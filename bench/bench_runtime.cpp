@@ -289,7 +289,7 @@ AssembleRun run_assemble(const config::VehicleConfig& c, const TestScan& s) {
                                .reanchor_on_clock_jump = true});
   pipeline::AssemblyConfig a;
   a.rotations = c.localize.rotations;
-  a.max_range_m = c.localize.max_range_m;
+  a.max_range_m = c.localize.localizer.max_range_m;
   a.lidar_port = c.sensor.lidar_port;
   a.encoder_port = c.sensor.encoder_port;
   CountingSink sink(c.capacities.points_per_scan);

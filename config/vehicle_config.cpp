@@ -94,7 +94,6 @@ void validate(const VehicleConfig& c) {
   check_range<std::size_t>("capacities.packets_in_flight", cap.packets_in_flight, 64,
                            std::size_t{1} << 22);
   check_range<std::size_t>("capacities.points_per_scan", cap.points_per_scan, 10'000, 50'000'000);
-  check_at_least("capacities.max_keypoints", cap.max_keypoints, 0);
   check_at_least<std::size_t>("capacities.results_in_flight", cap.results_in_flight, 1);
 
   const StageThreads& t = c.threads;
@@ -116,18 +115,19 @@ void validate(const VehicleConfig& c) {
   }
   check_finite_at_least("outputs.health_period_s", o.health_period_s, 0.0);
 
-  const LocalizeKnobs& l = c.localize;
-  if (!(l.xi > 0.0 && l.xi < 1.0)) {
-    throw E("localize.xi must be in (0, 1) (a probability), got " + str(l.xi));
-  }
+  const localizer::LocalizerConfig& l = c.localize.localizer;
+  check_at_least("capacities.max_keypoints", l.max_keypoints, 0);
+  const double xi = c.localize.voter.xi;
+  if (!(xi > 0.0 && xi < 1.0))
+    throw E("localize.xi must be in (0, 1) (a probability), got " + str(xi));
   check_at_least("localize.max_candidates", l.max_candidates, 1);
-  check_range("localize.rotations", l.rotations, 1, 100);
-  if (!(std::isfinite(l.max_range_m) && l.max_range_m > 0.0)) {
+  check_range("localize.rotations", c.localize.rotations, 1, 100);
+  if (!(std::isfinite(l.max_range_m) && l.max_range_m > 0.0f)) {
     throw E("localize.max_range_m must be a finite number > 0, got " + str(l.max_range_m));
   }
-  if (!(std::isfinite(l.dense_residual_m2) && l.dense_residual_m2 > 0.0)) {
-    throw E("localize.dense_residual_m2 must be a finite number > 0 [m^2], got " +
-            str(l.dense_residual_m2));
+  const double dense = l.dense_fallback.accept_residual_m2;
+  if (!(std::isfinite(dense) && dense > 0.0)) {
+    throw E("localize.dense_residual_m2 must be a finite number > 0 [m^2], got " + str(dense));
   }
   if (!(l.max_free_space_violation >= 0.0 && l.max_free_space_violation <= 1.0)) {
     throw E("localize.max_free_space_violation must be in [0, 1] (a share; 1 = no test), got " +
@@ -137,12 +137,12 @@ void validate(const VehicleConfig& c) {
     throw E("localize.min_weakest_constraint must be in [0, 1] (a share; 0 = no test), got " +
             str(l.min_weakest_constraint));
   }
-  check_range("localize.competitors", l.competitors, 0, 100);
+  check_range("localize.competitors", l.uniqueness.competitors, 0, 100);
   check_finite_at_least("localize.time_budget_ms", l.time_budget_ms, 0.0);
-  check_finite_at_least("localize.search_fit_ratio", l.search_fit_ratio, 0.0);
-  if (!(std::isfinite(l.search_residual_m2) && l.search_residual_m2 > 0.0)) {
+  check_finite_at_least("localize.search_fit_ratio", l.search_accept_fit_ratio, 0.0);
+  if (!(std::isfinite(l.search_accept_residual_m2) && l.search_accept_residual_m2 > 0.0)) {
     throw E("localize.search_residual_m2 must be a finite number > 0 [m^2], got " +
-            str(l.search_residual_m2));
+            str(l.search_accept_residual_m2));
   }
 
   check_at_least("warmup_scans", c.warmup_scans, 0);

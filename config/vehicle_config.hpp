@@ -9,6 +9,8 @@
 #include <string>
 #include <string_view>
 
+#include "localizer/localize/localizer.hpp"
+#include "localizer/voting/voter.hpp"
 #include "platform/thread.hpp"
 
 namespace ishot::config {
@@ -42,7 +44,6 @@ struct Capacities {
   // Points of one assembled scan: 2 mount turns at 0.5 rev/s of a VLP-16 (~300k points/s) is
   // 1.2 M; beyond this a scan is discarded as overflow.
   std::size_t points_per_scan = 1'500'000;
-  int max_keypoints = 0;               // per scan, at most (0: all ISS-BR keypoints)
   std::size_t results_in_flight = 64;  // localizations waiting for the output thread
 };
 
@@ -62,26 +63,21 @@ struct Outputs {
   double health_period_s = 1.0;  // health line on stderr (0: only at exit)
 };
 
-// The localizer's settings a vehicle may tune (localizer/localize/localizer.hpp, model_voter.hpp).
-struct LocalizeKnobs {
-  uint64_t seed = 1;          // keypoint order; the same seed gives the same pose bit for bit
-  double xi = 0.15;           // xi_v: posterior that ends voting early (paper Sec. IV-D; 15 %, V-C)
-  int max_candidates = 120;   // verifications per scan, at most (localizer/localize/localizer.hpp)
-  int rotations = 2;          // mount turns per scan (the paper: 2)
-  double max_range_m = 40.0;  // scan range cut around the viewpoint (paper Sec. IV-B)
-  // ICP residual gate of the dense fallback for keypoint-poor scans [m^2]; sensor-dependent:
-  // true poses fit at ~0.001 on the simulated VLP-16, ~0.006 on KITTI's HDL-64
-  // (localizer/localize/localizer.hpp DenseFallbackConfig).
-  double dense_residual_m2 = 0.005;
-  // Acceptance of a pose (localizer/localize/localizer.hpp LocalizerConfig, docs/localization.md).
-  double max_free_space_violation = 0.08;  // share of the place's points seen through (1 = off)
-  double min_weakest_constraint = 0.003;   // ICP's weakest direction, share of full (0 = off)
-  int competitors = 3;                     // rival places verified after an accepted pose (0 = off)
-  bool search_every_scan = true;           // the correlative search for every scan that fails
-  double search_fit_ratio = 5.0;     // search gate <= this x the map's fit level (0 = fixed gate)
-  double search_residual_m2 = 0.03;  // the fixed search gate [m^2]
-  // One scan's localization at most [ms] (0 = unbounded): the vehicle's and the CLI's default.
-  double time_budget_ms = 1000.0;
+// One scan's localization at most on a vehicle [ms]: the vehicle's and the CLI's default (the
+// library's own is unbounded).
+inline constexpr double kVehicleTimeBudgetMs = 1000.0;
+
+// vehicle.yaml's localize: section, read straight into the localizer's and the voter's own
+// configs (their defaults are the libraries', docs/vehicle.example.yaml lists the keys), except
+// the time budget, bounded on a vehicle.
+struct LocalizeSettings {
+  localizer::LocalizerConfig localizer = [] {
+    localizer::LocalizerConfig c;
+    c.time_budget_ms = kVehicleTimeBudgetMs;
+    return c;
+  }();
+  localizer::VoterConfig voter;  // xi
+  int rotations = 2;             // mount turns per scan (the paper: 2)
 };
 
 struct VehicleConfig {
@@ -90,7 +86,7 @@ struct VehicleConfig {
   Capacities capacities;
   StageThreads threads;
   Outputs outputs;
-  LocalizeKnobs localize;
+  LocalizeSettings localize;
   // Scans that warm the pipeline up (first-time allocations) before allocations are counted.
   int warmup_scans = 1;
   // Testing only (no vehicle.yaml key): extra wall time in the localize stage per scan, to

@@ -93,6 +93,12 @@ void read(const Section& s, const std::string& key, double& out) {
   out = *value;
 }
 
+void read(const Section& s, const std::string& key, float& out) {  // the libraries' float knobs
+  double value = out;
+  read(s, key, value);
+  out = static_cast<float>(value);
+}
+
 // Integers are read at full width, then range-checked into the field's type; a '-' is refused
 // for unsigned fields because yaml-cpp would wrap "-1" into a huge value.
 template <std::integral T>
@@ -168,7 +174,7 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
                   {"packets_in_flight", "points_per_scan", "max_keypoints", "results_in_flight"})) {
     read(*s, "packets_in_flight", c.capacities.packets_in_flight);
     read(*s, "points_per_scan", c.capacities.points_per_scan);
-    read(*s, "max_keypoints", c.capacities.max_keypoints);
+    read(*s, "max_keypoints", c.localize.localizer.max_keypoints);
     read(*s, "results_in_flight", c.capacities.results_in_flight);
   }
   if (const auto s = section(
@@ -193,19 +199,20 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
           {"seed", "xi", "max_candidates", "rotations", "max_range_m", "dense_residual_m2",
            "max_free_space_violation", "min_weakest_constraint", "competitors", "search_every_scan",
            "search_fit_ratio", "search_residual_m2", "time_budget_ms"})) {
-    read(*s, "seed", c.localize.seed);
-    read(*s, "xi", c.localize.xi);
-    read(*s, "max_candidates", c.localize.max_candidates);
+    localizer::LocalizerConfig& l = c.localize.localizer;
+    read(*s, "seed", l.seed);
+    read(*s, "xi", c.localize.voter.xi);
+    read(*s, "max_candidates", l.max_candidates);
     read(*s, "rotations", c.localize.rotations);
-    read(*s, "max_range_m", c.localize.max_range_m);
-    read(*s, "dense_residual_m2", c.localize.dense_residual_m2);
-    read(*s, "max_free_space_violation", c.localize.max_free_space_violation);
-    read(*s, "min_weakest_constraint", c.localize.min_weakest_constraint);
-    read(*s, "competitors", c.localize.competitors);
-    read(*s, "search_every_scan", c.localize.search_every_scan);
-    read(*s, "search_fit_ratio", c.localize.search_fit_ratio);
-    read(*s, "search_residual_m2", c.localize.search_residual_m2);
-    read(*s, "time_budget_ms", c.localize.time_budget_ms);
+    read(*s, "max_range_m", l.max_range_m);
+    read(*s, "dense_residual_m2", l.dense_fallback.accept_residual_m2);
+    read(*s, "max_free_space_violation", l.max_free_space_violation);
+    read(*s, "min_weakest_constraint", l.min_weakest_constraint);
+    read(*s, "competitors", l.uniqueness.competitors);
+    read(*s, "search_every_scan", l.search_every_scan);
+    read(*s, "search_fit_ratio", l.search_accept_fit_ratio);
+    read(*s, "search_residual_m2", l.search_accept_residual_m2);
+    read(*s, "time_budget_ms", l.time_budget_ms);
   }
   read(root, "warmup_scans", c.warmup_scans);
   // test_localize_delay_s has no key on purpose: it is for tests, never for a vehicle.

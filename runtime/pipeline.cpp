@@ -113,7 +113,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
   static pipeline::AssemblyConfig assembly_config(const config::VehicleConfig& c) {
     pipeline::AssemblyConfig a;
     a.rotations = c.localize.rotations;
-    a.max_range_m = c.localize.max_range_m;
+    a.max_range_m = c.localize.localizer.max_range_m;
     a.lidar_port = c.sensor.lidar_port;
     a.encoder_port = c.sensor.encoder_port;
     return a;

@@ -13,7 +13,6 @@
 #include "driver/io/capture_replay.hpp"
 #include "platform/signals.hpp"
 #include "runtime/datagram_source.hpp"
-#include "runtime/localizer_knobs.hpp"
 #include "runtime/pipeline.hpp"
 #include "runtime/pose_output.hpp"
 #include "runtime/supervisor.hpp"
@@ -55,7 +54,7 @@ config::VehicleConfig load_config(const Options& o) {
   if (!o.mount.empty()) c.map.mount = o.mount;
   if (!o.pose_file.empty()) c.outputs.pose_file = o.pose_file;
   if (o.quiet_health) c.outputs.health_period_s = 0.0;
-  if (o.time_budget_ms) c.localize.time_budget_ms = *o.time_budget_ms;
+  if (o.time_budget_ms) c.localize.localizer.time_budget_ms = *o.time_budget_ms;
   if (c.map.mount.empty() && !o.recording.empty()) {  // as `ishot localize`: beside the scan
     const fs::path own = fs::path(o.recording).replace_extension(".mount.yaml");
     c.map.mount =
@@ -105,8 +104,8 @@ int run_pipeline(const Options& o, bool live) {
     source = std::make_unique<runtime::PcapSource>(o.recording, o.realtime);
   }
 
-  workflow::LocalizeSetup setup(c.map.db, c.map.model, runtime::localizer_config(c),
-                                c.threads.workers, runtime::voter_config(c));
+  workflow::LocalizeSetup setup(c.map.db, c.map.model, c.localize.localizer, c.threads.workers,
+                                c.localize.voter);
   const std::optional<calib::IntensityLut> lut =
       workflow::read_lut_for(setup.features, c.map.intensity);
 
@@ -153,7 +152,7 @@ void add_common(CLI::App& cmd, Options& o) {
   cmd.add_option("--time-budget-ms", o.time_budget_ms,
                  "Wall-clock budget of one scan's localization [ms], 0 = unbounded (overrides "
                  "localize.time_budget_ms, default " +
-                     std::to_string(std::lround(config::LocalizeKnobs{}.time_budget_ms)) + ")")
+                     std::to_string(std::lround(config::kVehicleTimeBudgetMs)) + ")")
       ->check(CLI::Range(0.0, 1e7));
 }
 

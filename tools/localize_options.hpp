@@ -14,7 +14,7 @@ namespace ishot::tools {
 // (--xi, --max-candidates, with range checks and the defaults shown in --help).
 struct LocalizeOptions {
   // The verification knobs below write into it; its time budget starts at the vehicle's
-  // default (config::LocalizeKnobs), the library's is unbounded.
+  // default (config::kVehicleTimeBudgetMs), the library's is unbounded.
   localizer::LocalizerConfig config = workflow::default_localizer_config();
   double xi = localizer::VoterConfig{}.xi;
 };

@@ -30,7 +30,7 @@ LocalizeSetup::LocalizeSetup(const std::filesystem::path& db_path, const std::st
 
 localizer::LocalizerConfig default_localizer_config() {
   localizer::LocalizerConfig c;
-  c.time_budget_ms = config::LocalizeKnobs{}.time_budget_ms;
+  c.time_budget_ms = config::kVehicleTimeBudgetMs;
   return c;
 }
 

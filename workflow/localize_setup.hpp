@@ -28,7 +28,7 @@ struct LocalizeSetup {
   std::unique_ptr<localizer::Localizer> localizer;
 };
 
-// The library's LocalizerConfig with the vehicle's time budget (config::LocalizeKnobs): what
+// The library's LocalizerConfig with the vehicle's time budget (config::kVehicleTimeBudgetMs): what
 // the CLI and the Python module start from (the library's own is unbounded).
 [[nodiscard]] localizer::LocalizerConfig default_localizer_config();
 

@@ -65,7 +65,7 @@ void expect_same(const VehicleConfig& a, const VehicleConfig& b) {
   EXPECT_EQ(a.sensor.receive_buffer_bytes, b.sensor.receive_buffer_bytes);
   EXPECT_EQ(a.capacities.packets_in_flight, b.capacities.packets_in_flight);
   EXPECT_EQ(a.capacities.points_per_scan, b.capacities.points_per_scan);
-  EXPECT_EQ(a.capacities.max_keypoints, b.capacities.max_keypoints);
+  EXPECT_EQ(a.localize.localizer.max_keypoints, b.localize.localizer.max_keypoints);
   EXPECT_EQ(a.capacities.results_in_flight, b.capacities.results_in_flight);
   expect_same_thread(a.threads.receive, b.threads.receive);
   expect_same_thread(a.threads.assemble, b.threads.assemble);
@@ -77,19 +77,25 @@ void expect_same(const VehicleConfig& a, const VehicleConfig& b) {
   EXPECT_EQ(a.outputs.pose_file, b.outputs.pose_file);
   EXPECT_EQ(a.outputs.udp, b.outputs.udp);
   EXPECT_EQ(a.outputs.health_period_s, b.outputs.health_period_s);
-  EXPECT_EQ(a.localize.seed, b.localize.seed);
-  EXPECT_EQ(a.localize.xi, b.localize.xi);
-  EXPECT_EQ(a.localize.max_candidates, b.localize.max_candidates);
+  EXPECT_EQ(a.localize.localizer.seed, b.localize.localizer.seed);
+  EXPECT_EQ(a.localize.voter.xi, b.localize.voter.xi);
+  EXPECT_EQ(a.localize.localizer.max_candidates, b.localize.localizer.max_candidates);
   EXPECT_EQ(a.localize.rotations, b.localize.rotations);
-  EXPECT_EQ(a.localize.max_range_m, b.localize.max_range_m);
-  EXPECT_EQ(a.localize.dense_residual_m2, b.localize.dense_residual_m2);
-  EXPECT_EQ(a.localize.max_free_space_violation, b.localize.max_free_space_violation);
-  EXPECT_EQ(a.localize.min_weakest_constraint, b.localize.min_weakest_constraint);
-  EXPECT_EQ(a.localize.competitors, b.localize.competitors);
-  EXPECT_EQ(a.localize.search_every_scan, b.localize.search_every_scan);
-  EXPECT_EQ(a.localize.search_fit_ratio, b.localize.search_fit_ratio);
-  EXPECT_EQ(a.localize.search_residual_m2, b.localize.search_residual_m2);
-  EXPECT_EQ(a.localize.time_budget_ms, b.localize.time_budget_ms);
+  EXPECT_EQ(a.localize.localizer.max_range_m, b.localize.localizer.max_range_m);
+  EXPECT_EQ(a.localize.localizer.dense_fallback.accept_residual_m2,
+            b.localize.localizer.dense_fallback.accept_residual_m2);
+  EXPECT_EQ(a.localize.localizer.max_free_space_violation,
+            b.localize.localizer.max_free_space_violation);
+  EXPECT_EQ(a.localize.localizer.min_weakest_constraint,
+            b.localize.localizer.min_weakest_constraint);
+  EXPECT_EQ(a.localize.localizer.uniqueness.competitors,
+            b.localize.localizer.uniqueness.competitors);
+  EXPECT_EQ(a.localize.localizer.search_every_scan, b.localize.localizer.search_every_scan);
+  EXPECT_EQ(a.localize.localizer.search_accept_fit_ratio,
+            b.localize.localizer.search_accept_fit_ratio);
+  EXPECT_EQ(a.localize.localizer.search_accept_residual_m2,
+            b.localize.localizer.search_accept_residual_m2);
+  EXPECT_EQ(a.localize.localizer.time_budget_ms, b.localize.localizer.time_budget_ms);
   EXPECT_EQ(a.warmup_scans, b.warmup_scans);
   EXPECT_EQ(a.test_localize_delay_s, b.test_localize_delay_s);
 }
@@ -164,7 +170,7 @@ warmup_scans: 4
   EXPECT_EQ(c.sensor.receive_buffer_bytes, 4194304);
   EXPECT_EQ(c.capacities.packets_in_flight, 1024u);
   EXPECT_EQ(c.capacities.points_per_scan, 600000u);
-  EXPECT_EQ(c.capacities.max_keypoints, 300);
+  EXPECT_EQ(c.localize.localizer.max_keypoints, 300);
   EXPECT_EQ(c.capacities.results_in_flight, 8u);
   EXPECT_EQ(c.threads.receive.name, "rx");
   EXPECT_EQ(c.threads.receive.cpu, 1);
@@ -182,19 +188,19 @@ warmup_scans: 4
   EXPECT_EQ(c.outputs.pose_file, "/log/poses.tum");
   EXPECT_EQ(c.outputs.udp, "10.0.0.5:5600");
   EXPECT_EQ(c.outputs.health_period_s, 2.5);
-  EXPECT_EQ(c.localize.seed, std::numeric_limits<uint64_t>::max());
-  EXPECT_EQ(c.localize.xi, 0.3);
-  EXPECT_EQ(c.localize.max_candidates, 7);
+  EXPECT_EQ(c.localize.localizer.seed, std::numeric_limits<uint64_t>::max());
+  EXPECT_EQ(c.localize.voter.xi, 0.3);
+  EXPECT_EQ(c.localize.localizer.max_candidates, 7);
   EXPECT_EQ(c.localize.rotations, 3);
-  EXPECT_EQ(c.localize.max_range_m, 55.5);
-  EXPECT_EQ(c.localize.dense_residual_m2, 0.01);
-  EXPECT_EQ(c.localize.max_free_space_violation, 0.2);
-  EXPECT_EQ(c.localize.min_weakest_constraint, 0.001);
-  EXPECT_EQ(c.localize.competitors, 5);
-  EXPECT_FALSE(c.localize.search_every_scan);
-  EXPECT_EQ(c.localize.search_fit_ratio, 2.5);
-  EXPECT_EQ(c.localize.search_residual_m2, 0.04);
-  EXPECT_EQ(c.localize.time_budget_ms, 800.0);
+  EXPECT_EQ(c.localize.localizer.max_range_m, 55.5f);
+  EXPECT_EQ(c.localize.localizer.dense_fallback.accept_residual_m2, 0.01);
+  EXPECT_EQ(c.localize.localizer.max_free_space_violation, 0.2);
+  EXPECT_EQ(c.localize.localizer.min_weakest_constraint, 0.001);
+  EXPECT_EQ(c.localize.localizer.uniqueness.competitors, 5);
+  EXPECT_FALSE(c.localize.localizer.search_every_scan);
+  EXPECT_EQ(c.localize.localizer.search_accept_fit_ratio, 2.5);
+  EXPECT_EQ(c.localize.localizer.search_accept_residual_m2, 0.04);
+  EXPECT_EQ(c.localize.localizer.time_budget_ms, 800.0);
   EXPECT_EQ(c.warmup_scans, 4);
   EXPECT_EQ(c.test_localize_delay_s, 0.0);  // never read from a file
 }
@@ -361,16 +367,16 @@ TEST(VehicleConfigValidate, BoundaryValuesPass) {
   c.outputs.pose_file = "poses.tum";
   c.outputs.udp = "0.0.0.0:65535";
   c.outputs.health_period_s = 0.0;
-  c.localize.xi = 1e-9;
+  c.localize.voter.xi = 1e-9;
   c.localize.rotations = 100;
-  c.localize.max_range_m = 1e-3;
+  c.localize.localizer.max_range_m = 1e-3f;
   c.warmup_scans = 0;
   EXPECT_NO_THROW(validate(c));
   c.capacities.packets_in_flight = 64;
   c.capacities.points_per_scan = 50'000'000;
   c.threads.workers = 1;
   c.localize.rotations = 1;
-  c.localize.xi = 0.999;
+  c.localize.voter.xi = 0.999;
   c.outputs.udp = "10.1.2.3:1";
   c.outputs.pose_file = "/a.b/poses.csv";
   EXPECT_NO_THROW(validate(c));
@@ -410,7 +416,7 @@ TEST(VehicleConfigValidate, EachBadValueIsNamed) {
        "capacities.points_per_scan must be 10000..50000000, got 9999"},
       {"points high", [](VehicleConfig& c) { c.capacities.points_per_scan = 50'000'001; },
        "capacities.points_per_scan must be 10000..50000000, got 50000001"},
-      {"keypoints", [](VehicleConfig& c) { c.capacities.max_keypoints = -1; },
+      {"keypoints", [](VehicleConfig& c) { c.localize.localizer.max_keypoints = -1; },
        "capacities.max_keypoints must be >= 0, got -1"},
       {"results", [](VehicleConfig& c) { c.capacities.results_in_flight = 0; },
        "capacities.results_in_flight must be >= 1, got 0"},
@@ -445,33 +451,37 @@ TEST(VehicleConfigValidate, EachBadValueIsNamed) {
       {"udp port text", [](VehicleConfig& c) { c.outputs.udp = "10.0.0.1:http"; }, "outputs.udp"},
       {"udp host", [](VehicleConfig& c) { c.outputs.udp = "ground:5600"; }, "outputs.udp"},
       {"udp empty port", [](VehicleConfig& c) { c.outputs.udp = "10.0.0.1:"; }, "outputs.udp"},
-      {"xi 0", [](VehicleConfig& c) { c.localize.xi = 0.0; },
+      {"xi 0", [](VehicleConfig& c) { c.localize.voter.xi = 0.0; },
        "localize.xi must be in (0, 1) (a probability), got 0"},
-      {"xi 1", [](VehicleConfig& c) { c.localize.xi = 1.0; }, "localize.xi must be in (0, 1)"},
-      {"xi nan", [](VehicleConfig& c) { c.localize.xi = nan; }, "localize.xi must be in (0, 1)"},
-      {"candidates", [](VehicleConfig& c) { c.localize.max_candidates = 0; },
+      {"xi 1", [](VehicleConfig& c) { c.localize.voter.xi = 1.0; },
+       "localize.xi must be in (0, 1)"},
+      {"xi nan", [](VehicleConfig& c) { c.localize.voter.xi = nan; },
+       "localize.xi must be in (0, 1)"},
+      {"candidates", [](VehicleConfig& c) { c.localize.localizer.max_candidates = 0; },
        "localize.max_candidates must be >= 1, got 0"},
-      {"dense residual", [](VehicleConfig& c) { c.localize.dense_residual_m2 = 0.0; },
+      {"dense residual",
+       [](VehicleConfig& c) { c.localize.localizer.dense_fallback.accept_residual_m2 = 0.0; },
        "localize.dense_residual_m2 must be a finite number > 0 [m^2], got 0"},
-      {"free space", [](VehicleConfig& c) { c.localize.max_free_space_violation = 1.5; },
+      {"free space", [](VehicleConfig& c) { c.localize.localizer.max_free_space_violation = 1.5; },
        "localize.max_free_space_violation must be in [0, 1] (a share; 1 = no test), got 1.5"},
-      {"constraint", [](VehicleConfig& c) { c.localize.min_weakest_constraint = -0.1; },
+      {"constraint", [](VehicleConfig& c) { c.localize.localizer.min_weakest_constraint = -0.1; },
        "localize.min_weakest_constraint must be in [0, 1]"},
-      {"competitors", [](VehicleConfig& c) { c.localize.competitors = -1; },
+      {"competitors", [](VehicleConfig& c) { c.localize.localizer.uniqueness.competitors = -1; },
        "localize.competitors must be 0..100, got -1"},
-      {"fit ratio", [](VehicleConfig& c) { c.localize.search_fit_ratio = nan; },
+      {"fit ratio", [](VehicleConfig& c) { c.localize.localizer.search_accept_fit_ratio = nan; },
        "localize.search_fit_ratio"},
-      {"budget", [](VehicleConfig& c) { c.localize.time_budget_ms = -1.0; },
+      {"budget", [](VehicleConfig& c) { c.localize.localizer.time_budget_ms = -1.0; },
        "localize.time_budget_ms"},
-      {"search residual", [](VehicleConfig& c) { c.localize.search_residual_m2 = 0.0; },
+      {"search residual",
+       [](VehicleConfig& c) { c.localize.localizer.search_accept_residual_m2 = 0.0; },
        "localize.search_residual_m2 must be a finite number > 0 [m^2], got 0"},
       {"rotations 0", [](VehicleConfig& c) { c.localize.rotations = 0; },
        "localize.rotations must be 1..100, got 0"},
       {"rotations 101", [](VehicleConfig& c) { c.localize.rotations = 101; },
        "localize.rotations must be 1..100, got 101"},
-      {"range 0", [](VehicleConfig& c) { c.localize.max_range_m = 0.0; },
+      {"range 0", [](VehicleConfig& c) { c.localize.localizer.max_range_m = 0.0; },
        "localize.max_range_m must be a finite number > 0, got 0"},
-      {"range inf", [](VehicleConfig& c) { c.localize.max_range_m = inf; },
+      {"range inf", [](VehicleConfig& c) { c.localize.localizer.max_range_m = inf; },
        "localize.max_range_m must be a finite number > 0"},
       {"warmup", [](VehicleConfig& c) { c.warmup_scans = -1; },
        "warmup_scans must be >= 0, got -1"},
