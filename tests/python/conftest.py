@@ -51,3 +51,32 @@ def ishot_cli():
 
 def cli_json(result: subprocess.CompletedProcess) -> dict:
     return json.loads(result.stdout)
+
+
+@pytest.fixture(scope="session")
+def tiny_map(ishot_cli):
+    """The tiny simulated scenario (seed 3) with its intensity LUT, ISHOT-C map and voting model:
+    the same cached folder, made under the same lock, as the C++ tests' (tests/support/
+    tiny_map.hpp), in <build>/test-cache/tiny-seed3."""
+    import fcntl
+
+    build = pathlib.Path(os.environ.get("ISHOT_BINARY_DIR", "build"))
+    cache = build / "test-cache"
+    cache.mkdir(parents=True, exist_ok=True)
+    done = cache / "tiny-seed3"
+    with open(cache / "tiny-seed3.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (done / "model.yaml").exists():
+            work = cache / f"tiny-seed3.making-{os.getpid()}"
+            w = str(work)
+            ishot_cli("simulate", "--scenario", "tiny", "--seed", "3", "--out", w)
+            ishot_cli("calibrate-intensity", f"{w}/calibration/drive.pcap", "--mount",
+                      f"{w}/calibration/mount.yaml", "--trajectory",
+                      f"{w}/calibration/trajectory.tum", "--quiet", "--out", f"{w}/intensity.yaml")
+            ishot_cli("build-map", "--recording", f"{w}/map", "--intensity", f"{w}/intensity.yaml",
+                      "--threads", "2", "--out", f"{w}/map.ishotdb")
+            ishot_cli("fit-model", "--db", f"{w}/map.ishotdb", "--scans", f"{w}/train",
+                      "--intensity", f"{w}/intensity.yaml", "--threads", "2", "--out",
+                      f"{w}/model.yaml")
+            work.rename(done)
+    return done
