@@ -3,6 +3,11 @@
 // ValueError, with the CLI's messages; a damaged database is its subclass ishot.PlaceDbError.
 #include "python/bindings.hpp"
 
+#include <algorithm>
+#include <optional>
+#include <string>
+#include <thread>
+
 #include <Eigen/Geometry>
 
 #include "calib/trajectory.hpp"

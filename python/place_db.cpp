@@ -1,6 +1,8 @@
 // ishot.PlaceDb (a memory-mapped place database; its arrays are views of the mapping, no copies)
 // and ishot.build_map (a database from posed clouds in memory, as `ishot build-map --clouds`).
+#include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
