@@ -33,7 +33,7 @@ Ground ground_of(const localizer::PlaceDbView& db) {
   Ground g;
   if (!(up.norm() > 1e-9)) return g;  // no places: the world's own x, y
   up.normalize();
-  // The world axis least along up, projected onto the plane, points along u.
+  // u: world x projected onto the plane (world y when up lies near x), so a z-up map keeps x, y.
   const Eigen::Vector3d a =
       std::abs(up.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   g.e_u = (a - a.dot(up) * up).normalized();
