@@ -140,10 +140,12 @@ void write_map_picture(const localizer::PlaceDbView& db, const std::filesystem::
   for (std::size_t p = 0; p < db.place_count(); ++p) {
     const Eigen::Vector2d c = g.uv(db.T_world_base(p).translation());
     image.ring(c.x(), c.y(), 5.0, 2, kPlace);
-    const auto [x, y] = image.pixel(c.x(), c.y());
-    if (std::none_of(labelled.begin(), labelled.end(),
-                     [&](const auto& l) { return std::hypot(l.first - x, l.second - y) < 40.0; })) {
-      labelled.emplace_back(x, y);
+    // A named pair, not a structured binding: clang 14 (the fuzz build) cannot capture those.
+    const std::pair<double, double> at = image.pixel(c.x(), c.y());
+    if (std::none_of(labelled.begin(), labelled.end(), [&at](const auto& l) {
+          return std::hypot(l.first - at.first, l.second - at.second) < 40.0;
+        })) {
+      labelled.push_back(at);
       image.label(c.x(), c.y(), std::to_string(db.place_id[p]), kPlace, 10.0);
     }
   }
