@@ -358,6 +358,7 @@ void run(const Options& o) {
   const fs::path out_dir(o.out);
   fs::create_directories(out_dir);
 
+  if (o.plots) fs::create_directories(out_dir / "plots");
   const localizer::MapCoverage coverage(setup.db.view());
   std::vector<ScanResult> results;
   for (std::size_t k = 0; k < queries.size(); ++k) {
@@ -395,7 +396,6 @@ void run(const Options& o) {
       s.wrong = s.r.success && !s.success;
       if (o.plots && !s.success) {  // a failed or a wrong scan: what it saw against the map
         const std::string name = s.pipeline + "_" + g.set + "_" + workflow::scan_stem(g.scan);
-        fs::create_directories(out_dir / "plots");
         workflow::write_localize_picture(
             setup.db.view(), scan.cloud, s.r, g.T_world_base, out_dir / "plots" / (name + ".png"),
             s.pipeline + " " + g.set + " " + workflow::scan_stem(g.scan) +

@@ -56,10 +56,7 @@ config::VehicleConfig load_config(const Options& o) {
   if (o.quiet_health) c.outputs.health_period_s = 0.0;
   if (o.time_budget_ms) c.localize.localizer.time_budget_ms = *o.time_budget_ms;
   if (c.map.mount.empty() && !o.recording.empty()) {  // as `ishot localize`: beside the scan
-    const fs::path own = fs::path(o.recording).replace_extension(".mount.yaml");
-    c.map.mount =
-        (fs::is_regular_file(own) ? own : fs::path(o.recording).parent_path() / "mount.yaml")
-            .string();
+    c.map.mount = workflow::default_scan_mount(o.recording).string();
   }
   if (c.map.db.empty() || c.map.mount.empty()) {
     throw workflow::InputError(

@@ -18,12 +18,13 @@ void require_file(const fs::path& path, const std::string& what) {
   }
 }
 
+fs::path default_scan_mount(const fs::path& scan) {
+  const fs::path own = fs::path(scan).replace_extension(".mount.yaml");
+  return fs::is_regular_file(own) ? own : scan.parent_path() / "mount.yaml";
+}
+
 fs::path scan_mount_path(const fs::path& scan, const fs::path& given) {
-  fs::path mount = given;
-  if (mount.empty()) {
-    const fs::path own = fs::path(scan).replace_extension(".mount.yaml");
-    mount = fs::is_regular_file(own) ? own : scan.parent_path() / "mount.yaml";
-  }
+  const fs::path mount = given.empty() ? default_scan_mount(scan) : given;
   require_file(mount, "--mount (or a mount.yaml beside the scan)");
   return mount;
 }

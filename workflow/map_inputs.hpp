@@ -73,8 +73,10 @@ struct ScanCloud {
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
   pipeline::AssemblyReport report;
 };
-// The mount YAML of a static scan: `given` when not empty, else SCAN.mount.yaml beside the scan
-// when it exists, else the folder's mount.yaml. Throws InputError when that file is missing.
+// Where a static scan's mount YAML is by default: SCAN.mount.yaml beside the scan when it
+// exists, else the folder's mount.yaml (not checked).
+[[nodiscard]] std::filesystem::path default_scan_mount(const std::filesystem::path& scan);
+// `given` when not empty, else default_scan_mount(scan); throws InputError when it is missing.
 [[nodiscard]] std::filesystem::path scan_mount_path(const std::filesystem::path& scan,
                                                     const std::filesystem::path& given);
 
