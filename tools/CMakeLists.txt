@@ -11,6 +11,6 @@ if(TARGET ishot::pipeline)
   target_link_libraries(ishot PRIVATE ishot::pipeline)
 endif()
 target_link_libraries(ishot PRIVATE ishot::localizer_voting)
-target_link_libraries(ishot PRIVATE ishot::runtime ishot::version ishot::workflow
+target_link_libraries(ishot PRIVATE ishot::runtime ishot::version ishot::workflow ishot::workflow_eval
                                     nlohmann_json::nlohmann_json)
 target_link_libraries(ishot PRIVATE ishot::localizer_baselines)

@@ -9,3 +9,4 @@ ishot_library(workflow
        ishot::localizer_place_db ishot::driver_io ishot::config ishot::calib ishot::platform
        ishot::report
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
+add_subdirectory(eval)
