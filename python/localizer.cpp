@@ -6,7 +6,6 @@
 #include <optional>
 #include <string>
 
-#include "config/mount_yaml.hpp"
 #include "platform/worker_pool.hpp"
 #include "python/bindings.hpp"
 #include "workflow/localize_setup.hpp"
@@ -48,13 +47,13 @@ class Localizer {
   py::object localize(const py::object& points, const std::optional<std::string>& mount) {
     workflow::ScanCloud scan;
     if (py::isinstance<py::str>(points) || py::hasattr(points, "__fspath__")) {
-      const std::string path = py::str(py::module_::import("os").attr("fspath")(points));
-      workflow::require_file(path, "scan");
-      const calib::MountModel model =
-          config::read_mount_yaml(workflow::scan_mount_path(path, mount.value_or("")));
+      workflow::ScanSource source;
+      source.recording = std::string(py::str(py::module_::import("os").attr("fspath")(points)));
+      source.mount = mount.value_or("");
+      source.recording_option = "scan";
       {
         py::gil_scoped_release unlocked;
-        scan = workflow::assemble_scan_cloud(path, model, lut_ ? &*lut_ : nullptr);
+        scan = workflow::read_scan(source, lut_ ? &*lut_ : nullptr);
       }
       if (!scan.report.ok()) {
         const std::string warning = "the scan is flagged: " + scan.report.summary();

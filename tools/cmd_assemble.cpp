@@ -22,7 +22,7 @@ void add_assemble_command(CLI::App& app) {
     std::string trajectory;
     std::optional<int> rotations;
     int64_t trajectory_offset_ns = 0;
-    double max_range_m = 40.0;
+    double max_range_m = pipeline::AssemblyConfig{}.max_range_m;
     double min_range_m = 0.0;
     bool allow_gaps = false;
     std::string out;

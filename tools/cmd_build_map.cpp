@@ -11,11 +11,7 @@
 #include <thread>
 #include <vector>
 
-#include "calib/trajectory.hpp"
 #include "config/intensity_lut_yaml.hpp"
-#include "config/mount_yaml.hpp"
-#include "localizer/localize/fit_level.hpp"
-#include "localizer/localize/map_builder.hpp"
 #include "localizer/place_db/place_db.hpp"
 #include "localizer/places/path_places.hpp"
 #include "platform/clock.hpp"
@@ -25,6 +21,7 @@
 #include "workflow/cloud_map.hpp"
 #include "workflow/map_inputs.hpp"
 #include "workflow/posed_clouds.hpp"
+#include "workflow/recording_map.hpp"
 
 namespace ishot::tools {
 
@@ -60,6 +57,20 @@ void report_fit_level(const std::optional<double>& level) {
                *level);
 }
 
+// The recording's files: the folder's unless --mount / --trajectory name others.
+workflow::RecordingMapInputs recording_inputs(const Options& o) {
+  const fs::path dir(o.recording);
+  workflow::RecordingMapInputs in;
+  in.pcap = dir / "drive.pcap";
+  in.mount = o.mount.empty() ? dir / "mount.yaml" : fs::path(o.mount);
+  in.trajectory = o.trajectory.empty() ? dir / "trajectory.tum" : fs::path(o.trajectory);
+  workflow::require_file(in.pcap, "--recording");
+  workflow::require_file(in.mount, o.mount.empty() ? "--recording" : "--mount");
+  workflow::require_file(in.trajectory, o.trajectory.empty() ? "--recording" : "--trajectory");
+  in.intensity_scale = o.intensity_scale;
+  return in;
+}
+
 void run(const Options& o) {
   const bool from_recording = !o.recording.empty();
   if (from_recording == !o.clouds.clouds.empty()) {
@@ -72,47 +83,26 @@ void run(const Options& o) {
     workflow::require_file(o.intensity, "--intensity");
     lut = config::read_intensity_lut(o.intensity);
   }
-  localizer::MapBuildConfig config;
-  config.intensity =
-      lut ? localizer::IntensityChannel::kCalibrated : localizer::IntensityChannel::kRaw;
   platform::WorkerPool pool(platform::ThreadFactory{}, {o.threads, "ishot-map", -1});
   const int64_t start_ns = platform::monotonic_ns();
+  const auto seconds = [start_ns] {
+    return static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9;
+  };
 
   if (from_recording) {
-    const fs::path dir(o.recording);
-    const fs::path pcap = dir / "drive.pcap";
-    const fs::path mount_path = o.mount.empty() ? dir / "mount.yaml" : fs::path(o.mount);
-    const fs::path trajectory_path =
-        o.trajectory.empty() ? dir / "trajectory.tum" : fs::path(o.trajectory);
-    workflow::require_file(pcap, "--recording");
-    workflow::require_file(mount_path, o.mount.empty() ? "--recording" : "--mount");
-    workflow::require_file(trajectory_path, o.trajectory.empty() ? "--recording" : "--trajectory");
-    if (o.intensity_scale > 0.0f) config.features.ishot.intensity_scale = o.intensity_scale;
-    config.features.max_range_m = 0.0f;  // the place cut already dropped points beyond 40 m
-    const calib::MountModel mount = config::read_mount_yaml(mount_path);
-    const calib::Trajectory trajectory = calib::read_tum(trajectory_path);
-    std::fprintf(stderr, "build-map: assembling %s into places (%s)\n", pcap.c_str(),
+    workflow::RecordingMapInputs in = recording_inputs(o);
+    in.lut = lut ? &*lut : nullptr;
+    std::fprintf(stderr, "build-map: assembling %s into places (%s)\n", in.pcap.c_str(),
                  lut ? "ISHOT-C, calibrated intensity" : "ISHOT, raw intensity: no --intensity");
-    const workflow::MapDrive drive = workflow::cut_map_drive(
-        pcap, mount, trajectory, lut ? &*lut : nullptr, localizer::PlaceCutConfig{});
-    if (drive.points == 0) throw workflow::InputError("--recording: the drive assembled no points");
-    localizer::MapBuilder builder(config);
-    builder.add_metadata("source", pcap.string());
-    const Eigen::Vector3d sensor_in_base = mount.T_base_mount.translation();
-    for (std::size_t i = 0; i < drive.places.size(); ++i) {
-      const localizer::Place& place = drive.places[i];
-      builder.add_place(place, (place.T_world_base * sensor_in_base).cast<float>(), pool);
-      progress(i + 1, drive.places.size());
-    }
-    report_fit_level(workflow::store_fit_level(builder, pool));
-    write_place_db(builder.db(), o.out);
-    const auto& s = builder.stats();
+    const workflow::RecordingMap map = workflow::build_recording_map(in, pool, progress);
+    report_fit_level(map.fit_level_m2);
+    write_place_db(map.db, o.out);
+    const auto& s = map.stats;
     std::printf(
         "build-map: %zu places (%zu empty) from %llu points, %zu voxels, %zu keypoints (%zu "
         "ISHOT ok, %zu SHOT ok); prepare %.1f s, describe %.1f s, total %.1f s; %s (%llu bytes)\n",
-        s.places, s.empty_places, static_cast<unsigned long long>(drive.points), s.voxels,
-        s.keypoints, s.ishot_ok, s.shot_ok, s.prepare_s, s.describe_s,
-        static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9, o.out.c_str(),
+        s.places, s.empty_places, static_cast<unsigned long long>(map.points), s.voxels,
+        s.keypoints, s.ishot_ok, s.shot_ok, s.prepare_s, s.describe_s, seconds(), o.out.c_str(),
         static_cast<unsigned long long>(fs::file_size(o.out)));
     return;
   }
@@ -136,7 +126,7 @@ void run(const Options& o) {
       "build-map: %zu places from %zu clouds, %zu voxels, %zu keypoints (%zu ISHOT ok, %zu SHOT "
       "ok); prepare %.1f s, describe %.1f s, total %.1f s; %s (%llu bytes)\n",
       s.places, clouds.size(), s.voxels, s.keypoints, s.ishot_ok, s.shot_ok, s.prepare_s,
-      s.describe_s, static_cast<double>(platform::monotonic_ns() - start_ns) * 1e-9, o.out.c_str(),
+      s.describe_s, seconds(), o.out.c_str(),
       static_cast<unsigned long long>(fs::file_size(o.out)));
 }
 

@@ -1,5 +1,4 @@
 // ishot db-info: what a place database holds, after checking every section (docs/place-db.md).
-#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <exception>
@@ -19,26 +18,9 @@ struct DbInfoOptions {
   bool sections = false;
 };
 
-struct KeypointStats {
-  uint64_t min = 0, max = 0;
-  double mean = 0.0;
-};
-
-KeypointStats keypoint_spread(const localizer::PlaceDbView& v) {
-  KeypointStats s;
-  if (v.place_count() == 0) return s;
-  s.min = UINT64_MAX;
-  for (std::size_t p = 0; p < v.place_count(); ++p) {
-    s.min = std::min(s.min, v.keypoint_count(p));
-    s.max = std::max(s.max, v.keypoint_count(p));
-  }
-  s.mean = static_cast<double>(v.keypoint_count()) / static_cast<double>(v.place_count());
-  return s;
-}
-
 void print_text(const DbInfoOptions& o, const localizer::MappedPlaceDb& db) {
   const localizer::PlaceDbView& v = db.view();
-  const KeypointStats k = keypoint_spread(v);
+  const workflow::KeypointSpread k = workflow::keypoint_spread(v);
   std::printf("file             %s\n", o.path.c_str());
   std::printf("size             %" PRIu64 " bytes (%.1f MB), format version %u\n", db.file_size(),
               static_cast<double>(db.file_size()) / 1e6, db.format_version());

@@ -8,11 +8,9 @@
 
 #include <Eigen/Geometry>
 
-#include "config/mount_yaml.hpp"
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
 #include "tools/localize_options.hpp"
-#include "workflow/cloud_files.hpp"
 #include "workflow/map_inputs.hpp"
 #include "workflow/pictures.hpp"
 #include "workflow/reports.hpp"
@@ -33,9 +31,6 @@ struct Options {
 };
 
 void run(const Options& o) {
-  if (o.scan.empty() == o.cloud.empty()) {
-    throw workflow::InputError("give either SCAN.pcap or --cloud FILE");
-  }
   if (o.threads < 1 || o.threads > 256) throw workflow::InputError("--threads must be 1..256");
   localizer::LocalizerConfig config = o.localize.config;
   config.seed = o.seed;
@@ -46,22 +41,11 @@ void run(const Options& o) {
   const std::optional<calib::IntensityLut> lut =
       workflow::read_lut_for(setup.features, o.intensity);
 
-  workflow::ScanCloud scan;
-  if (!o.scan.empty()) {
-    workflow::require_file(o.scan, "SCAN");
-    const fs::path mount = workflow::scan_mount_path(o.scan, o.mount);
-    scan = workflow::assemble_scan_cloud(o.scan, config::read_mount_yaml(mount),
-                                         lut ? &*lut : nullptr);
-    if (!scan.report.ok()) {
-      std::fprintf(stderr, "localize: warning: the scan is flagged:\n%s\n",
-                   scan.report.summary().c_str());
-    }
-  } else {
-    workflow::require_file(o.cloud, "--cloud");
-    if (lut)
-      throw workflow::InputError("--intensity applies to recordings (per-beam LUT), not --cloud");
-    scan.cloud = workflow::read_cloud(o.cloud, workflow::parse_cloud_format(o.cloud_format));
-    scan.viewpoint = Eigen::Vector3f::Zero();  // a cloud file is in its sensor's frame
+  const workflow::ScanCloud scan = workflow::read_scan(
+      {o.scan, o.mount, o.cloud, o.cloud_format, "SCAN"}, lut ? &*lut : nullptr);
+  if (!scan.report.ok()) {
+    std::fprintf(stderr, "localize: warning: the scan is flagged:\n%s\n",
+                 scan.report.summary().c_str());
   }
   const localizer::LocalizeResult r =
       setup.localizer->localize(scan.cloud, scan.intensity_calibrated, scan.viewpoint, pool);

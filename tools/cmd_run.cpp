@@ -9,12 +9,11 @@
 
 #include "config/mount_yaml.hpp"
 #include "config/vehicle_yaml.hpp"
-#include "driver/decode/calibration.hpp"
-#include "driver/io/capture_replay.hpp"
 #include "platform/signals.hpp"
 #include "runtime/datagram_source.hpp"
 #include "runtime/pipeline.hpp"
 #include "runtime/pose_output.hpp"
+#include "runtime/sensor_source.hpp"
 #include "runtime/supervisor.hpp"
 #include "tools/commands.hpp"
 #include "tools/localize_options.hpp"
@@ -73,33 +72,10 @@ int run_pipeline(const Options& o, bool live) {
   workflow::require_file(c.map.mount, "map.mount");
   const calib::MountModel mount = config::read_mount_yaml(c.map.mount);
 
-  std::unique_ptr<runtime::DatagramSource> source;
-  driver::SensorModel model = driver::SensorModel::kVlp16;
-  driver::SensorCalibration calibration;
-  if (live) {
-    const auto parsed = driver::parse_sensor_model(c.sensor.sensor_model);
-    if (!parsed)
-      throw workflow::InputError("sensor.model '" + c.sensor.sensor_model + "' is unknown");
-    model = *parsed;
-    calibration = c.sensor.calibration.empty() ? driver::builtin_calibration(model)
-                                               : driver::load_calibration(c.sensor.calibration);
-    auto udp = std::make_unique<runtime::UdpPairSource>(c.sensor.bind_address, c.sensor.lidar_port,
-                                                        c.sensor.encoder_port,
-                                                        c.sensor.receive_buffer_bytes);
-    source = std::move(udp);
-  } else {
-    workflow::require_file(o.recording, "RECORDING");
-    // The model and calibration as the offline assembler decides them, so that a fast replay
-    // localizes bit for bit like `ishot localize`.
-    driver::CaptureReplayConfig probe_config;
-    probe_config.lidar_port = c.sensor.lidar_port;
-    probe_config.encoder_port = c.sensor.encoder_port;
-    if (!c.sensor.calibration.empty()) probe_config.calibration = c.sensor.calibration;
-    const driver::CaptureReplay probe(o.recording, probe_config);
-    model = probe.model().model;
-    calibration = probe.calibration();
-    source = std::make_unique<runtime::PcapSource>(o.recording, o.realtime);
-  }
+  const runtime::SensorSource in =
+      live ? runtime::open_live_source(c.sensor)
+           : runtime::open_recording_source(c.sensor, o.recording, o.realtime);
+  runtime::DatagramSource& source = *in.source;
 
   workflow::LocalizeSetup setup(c.map.db, c.map.model, c.localize.localizer, c.threads.workers,
                                 c.localize.voter);
@@ -110,13 +86,13 @@ int run_pipeline(const Options& o, bool live) {
   ps.mount = &mount;
   ps.lut = lut ? &*lut : nullptr;
   ps.localizer = setup.localizer.get();
-  ps.sensor_model = model;
-  ps.calibration = &calibration;
+  ps.sensor_model = in.model;
+  ps.calibration = &in.calibration;
   runtime::PoseOutputs outputs(c.outputs);
-  runtime::Pipeline pipeline(c, ps, *source);
+  runtime::Pipeline pipeline(c, ps, source);
   pipeline.start();
   if (live) {  // only now: a sensor stream that starts before this waits in the socket buffers
-    const auto& udp = static_cast<const runtime::UdpPairSource&>(*source);
+    const auto& udp = static_cast<const runtime::UdpPairSource&>(source);
     std::fprintf(stderr, "ishot run: listening on %s lidar:%u encoder:%u (Ctrl-C stops)\n",
                  c.sensor.bind_address.c_str(), udp.lidar_port(), udp.encoder_port());
   }
@@ -125,7 +101,7 @@ int run_pipeline(const Options& o, bool live) {
         runtime::supervise(pipeline, outputs, c.outputs.health_period_s, signals, stderr);
     std::fprintf(stderr, "ishot %s: %llu scans localized, %llu not; %s%s\n",
                  live ? "run" : "replay", static_cast<unsigned long long>(r.stats.localized),
-                 static_cast<unsigned long long>(r.stats.not_localized), source->describe().c_str(),
+                 static_cast<unsigned long long>(r.stats.not_localized), source.describe().c_str(),
                  outputs.write_errors() > 0 ? "; some outputs failed to write" : "");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ishot %s: error: a stage failed: %s\n", live ? "run" : "replay",

@@ -35,7 +35,7 @@ struct CloudSequence {
 struct CloudMapConfig {
   localizer::PathPlaceConfig path;  // place_spacing_m, place_window_m (0: one cloud per place)
   float intensity_scale = 0.0f;     // ISHOT's last bin [intensity units]; 0: from the clouds
-  float range_m = 40.0f;            // each cloud cut around its own sensor (paper Sec. IV-B)
+  float range_m = localizer::kDescriptionRangeM;  // each cloud cut around its own sensor
 };
 
 struct CloudMap {

@@ -6,7 +6,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "config/mount_yaml.hpp"
 #include "platform/clock.hpp"
+#include "workflow/cloud_files.hpp"
 
 namespace ishot::workflow {
 
@@ -129,6 +131,25 @@ MapDrive cut_map_drive(const fs::path& pcap, const calib::MountModel& mount,
   out.cut_stats = cutter.stats();
   out.places = cutter.finish();
   return out;
+}
+
+ScanCloud read_scan(const ScanSource& source, const calib::IntensityLut* lut) {
+  if (source.recording.empty() == source.cloud.empty()) {
+    throw InputError("give either " + source.recording_option + " or --cloud FILE");
+  }
+  if (!source.recording.empty()) {
+    require_file(source.recording, source.recording_option);
+    const calib::MountModel mount =
+        config::read_mount_yaml(scan_mount_path(source.recording, source.mount));
+    return assemble_scan_cloud(source.recording, mount, lut);
+  }
+  require_file(source.cloud, "--cloud");
+  if (lut != nullptr) {
+    throw InputError("--intensity applies to recordings (per-beam LUT), not --cloud");
+  }
+  ScanCloud scan;
+  scan.cloud = read_cloud(source.cloud, parse_cloud_format(source.cloud_format));
+  return scan;  // a cloud file is in its sensor's frame: the viewpoint stays at the origin
 }
 
 ScanCloud assemble_scan_cloud(const fs::path& pcap, const calib::MountModel& mount,

@@ -84,4 +84,16 @@ struct ScanCloud {
                                             const calib::MountModel& mount,
                                             const calib::IntensityLut* lut);
 
+// One scan to localize, either a recorded static scan (with its mount YAML, or else
+// default_scan_mount) or a cloud file in its sensor's frame (viewpoint at the origin). `lut`
+// calibrates a recording's intensity; with a cloud it is an InputError. Missing files are
+// InputErrors naming `recording_option` or --cloud.
+struct ScanSource {
+  std::filesystem::path recording, mount;  // SCAN.pcap [--mount FILE], or ...
+  std::filesystem::path cloud;             // ... --cloud FILE
+  std::string cloud_format = "kitti";      // kitti, pcd or ply
+  std::string recording_option = "SCAN";
+};
+[[nodiscard]] ScanCloud read_scan(const ScanSource& source, const calib::IntensityLut* lut);
+
 }  // namespace ishot::workflow

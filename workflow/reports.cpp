@@ -79,23 +79,29 @@ std::string localize_result_json(const localizer::LocalizeResult& r) {
   return j.dump();
 }
 
+KeypointSpread keypoint_spread(const localizer::PlaceDbView& v) {
+  KeypointSpread s;
+  if (v.place_count() == 0) return s;
+  s.min = std::numeric_limits<uint64_t>::max();
+  for (std::size_t p = 0; p < v.place_count(); ++p) {
+    s.min = std::min(s.min, v.keypoint_count(p));
+    s.max = std::max(s.max, v.keypoint_count(p));
+  }
+  s.mean = static_cast<double>(v.keypoint_count()) / static_cast<double>(v.place_count());
+  return s;
+}
+
 std::string place_db_json(const localizer::MappedPlaceDb& db, const std::string& path) {
   const localizer::PlaceDbView& v = db.view();
-  uint64_t min = v.place_count() > 0 ? std::numeric_limits<uint64_t>::max() : 0, max = 0;
-  for (std::size_t p = 0; p < v.place_count(); ++p) {
-    min = std::min(min, v.keypoint_count(p));
-    max = std::max(max, v.keypoint_count(p));
-  }
-  const double mean = v.place_count() > 0 ? static_cast<double>(v.keypoint_count()) /
-                                                static_cast<double>(v.place_count())
-                                          : 0.0;
+  const KeypointSpread k = keypoint_spread(v);
   Json j;
   j["file"] = path;
   j["file_size"] = db.file_size();
   j["format_version"] = db.format_version();
   j["places"] = v.place_count();
   j["keypoints"] = v.keypoint_count();
-  j["keypoints_per_place"] = {{"min", min}, {"max", max}, {"mean", std::round(mean * 1e3) / 1e3}};
+  j["keypoints_per_place"] = {
+      {"min", k.min}, {"max", k.max}, {"mean", std::round(k.mean * 1e3) / 1e3}};
   j["voxels"] = v.voxel_count();
   j["descriptors"] = Json::array();
   for (const localizer::DescriptorSectionView& s : v.descriptors) {

@@ -24,7 +24,8 @@ inline constexpr int kDelightRegions = 16;  // 2 shells x 8 octants
 
 struct DelightConfig {
   float inner_radius_m = 20.0f;  // shell boundary (half the range cut)
-  float outer_radius_m = 40.0f;  // points beyond take no part (the localizer's range cut)
+  float outer_radius_m =
+      kDescriptionRangeM;        // points beyond take no part (the localizer's range cut)
   int bins = 32;                 // per region, uniform over [0, intensity_max)
   float intensity_max = 256.0f;  // raw units (VLP-16: 0..255); larger values go to the last bin
   bool quadrant_search = true;   // distance = min over the 4 yaw rotations by 90 deg

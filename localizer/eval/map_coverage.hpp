@@ -17,8 +17,9 @@
 namespace ishot::localizer {
 
 struct MapCoverageConfig {
-  float radius_m = 0.3f;           // a point is covered within this distance of a map voxel
-  float max_range_m = 40.0f;       // only query points within this of the viewpoint (0 = all)
+  float radius_m = 0.3f;  // a point is covered within this distance of a map voxel
+  float max_range_m =
+      kDescriptionRangeM;          // only query points within this of the viewpoint (0 = all)
   std::size_t max_points = 20000;  // every k-th query point, at most this many (0 = all)
 };
 

@@ -11,6 +11,10 @@
 
 namespace ishot::localizer {
 
+// The range around the sensor within which points are described (paper Sec. IV-B: 40 m): places,
+// scans, the coverage measure and the verification's free-space test all cut there.
+inline constexpr float kDescriptionRangeM = 40.0f;
+
 struct Cloud {
   std::vector<float> x, y, z;    // m
   std::vector<float> intensity;  // caller's scale (see above)

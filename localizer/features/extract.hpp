@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 
+#include "localizer/features/cloud.hpp"
 #include "localizer/features/descriptor.hpp"
 #include "localizer/features/fpfh.hpp"
 #include "localizer/features/gestalt3d.hpp"
@@ -62,8 +63,8 @@ struct FeatureConfig {
   FpfhConfig fpfh;
   UscConfig usc;
   Gestalt3dConfig gestalt3d;
-  NbldConfig nbld;            // rows of 0/1 floats; nbld_pack + hamming for binary matching
-  float max_range_m = 40.0f;  // from the viewpoint (paper Sec. IV-B); <= 0 keeps everything
+  NbldConfig nbld;  // rows of 0/1 floats; nbld_pack + hamming for binary matching
+  float max_range_m = kDescriptionRangeM;   // from the viewpoint; <= 0 keeps everything
   float calibrated_intensity_scale = 1.0f;  // ISHOT-C: ishot with this intensity_scale
 };
 [[nodiscard]] int descriptor_dims(DescriptorKind kind, const FeatureConfig& config) noexcept;

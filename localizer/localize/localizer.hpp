@@ -96,9 +96,9 @@ struct LocalizerConfig {
   // pose; only scans that fail take longer (docs/localization.md). The dense fallback verifies
   // the same places once more.
   int max_candidates = 120;
-  double min_probability = 0.0;          // candidates below this posterior are not verified
-  float max_range_m = 40.0f;             // scan range cut around the viewpoint (paper Sec. IV-B)
-  CorrespondenceConfig correspondences;  // SHOT scan vs place (k = 1, no NNDR filter)
+  double min_probability = 0.0;            // candidates below this posterior are not verified
+  float max_range_m = kDescriptionRangeM;  // scan range cut around the viewpoint (paper Sec. IV-B)
+  CorrespondenceConfig correspondences;    // SHOT scan vs place (k = 1, no NNDR filter)
   // Min cluster 8 (Sec. V-C). Looser than GroupingConfig's own 1.2 m / 0.6 m because ICP refines
   // the pose and decides: on the paper scenario 1.2/0.6 -> 4/2 m took success from 73 % to 88 %
   // at the same median time and no more wrong poses (docs/localization.md).

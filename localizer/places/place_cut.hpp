@@ -41,7 +41,7 @@ struct PlaceCutConfig {
   // Measured from the sensor (base origin) at the point's own time, interpolated on the
   // trajectory: the paper's per-measurement cut (Sec. IV-B, "discard all measurements over
   // 40 m"), so place density and noise match a query scan's. <= 0 disables.
-  float max_range_m = 40.0f;
+  float max_range_m = kDescriptionRangeM;
 };
 
 struct Place {

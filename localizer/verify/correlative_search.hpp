@@ -29,13 +29,13 @@
 namespace ishot::localizer {
 
 struct CorrelativeSearchConfig {
-  float cell_m = 0.5f;            // grid cell and translation step
-  float window_m = 12.0f;         // translations within +-window_m of the centre, per axis
-  float yaw_step_deg = 3.0f;      // yaws 0, step, ... < 360
-  float max_abs_normal_z = 0.5f;  // |n_z| below this = vertical structure (60 deg from up)
-  int max_scan_points = 160;      // structure points used, evenly by index (every k-th)
-  int min_scan_points = 20;       // fewer structure points: no pose (nothing to correlate)
-  int hypotheses = 4;             // best distinct poses returned
+  float cell_m = 0.5f;             // grid cell and translation step
+  float window_m = 12.0f;          // translations within +-window_m of the centre, per axis
+  float yaw_step_deg = 3.0f;       // yaws 0, step, ... < 360
+  float max_abs_normal_z = 0.5f;   // |n_z| below this = vertical structure (60 deg from up)
+  int max_scan_points = 160;       // structure points used, evenly by index (every k-th)
+  int min_scan_points = 20;        // fewer structure points: no pose (nothing to correlate)
+  int hypotheses = 4;              // best distinct poses returned
   float distinct_yaw_deg = 10.0f;  // a hypothesis differs from a better one by this yaw ...
   float distinct_m = 2.0f;         // ... or this translation
 };

@@ -25,8 +25,8 @@ struct FreeSpaceConfig {
   float margin_m = 0.5f;       // a map point must be nearer than the scan's return by this ...
   float margin_ratio = 0.05f;  // ... plus this share of its range (beam divergence, pose error)
   float min_range_m = 1.0f;    // map points nearer than this to the sensor are not tested
-  float max_range_m = 40.0f;   // nor farther than this
-  int max_map_points = 4000;   // every k-th map point, at most this many
+  float max_range_m = kDescriptionRangeM;  // nor farther than this
+  int max_map_points = 4000;               // every k-th map point, at most this many
 };
 
 struct FreeSpaceResult {
