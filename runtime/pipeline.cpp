@@ -130,11 +130,11 @@ struct Pipeline::Impl final : pipeline::ScanSink {
         if (source.ended()) break;
         continue;
       }
-      datagrams.add();
+      counts.datagrams.add();
       if (source.live()) receive_latency.record_ns(platform::realtime_ns() - d->receive_ns);
       if (spare < 0) spare = take_packet_buffer();
       if (spare < 0 && d->dst_port == config.sensor.lidar_port) {
-        rx_dropped.add();  // the sequence shows the hole to the assembler as lost packets
+        counts.rx_dropped.add();  // the sequence shows the hole to the assembler as lost packets
         continue;
       }
       pipeline::PacketPoints& points =
@@ -147,7 +147,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
       if (push_event(e)) {
         if (e.points >= 0) spare = -1;
       } else {
-        rx_dropped.add();
+        counts.rx_dropped.add();
       }
     }
     RxEvent end;
@@ -175,14 +175,14 @@ struct Pipeline::Impl final : pipeline::ScanSink {
 
   void mirror_stage_stats() noexcept {
     const pipeline::PacketStageStats& s = stage.stats();
-    lidar_packets.set(s.lidar);
-    encoder_samples.set(s.encoder);
-    other.set(s.other);
-    malformed.set(s.wrong_size + s.invalid + s.decode_failed + s.encoder_invalid);
-    reordered.set(s.reordered);
-    duplicates.set(s.duplicates);
-    lost_packets.set(s.lost);
-    clock_jumps.set(s.clock_jumps);
+    counts.lidar_packets.set(s.lidar);
+    counts.encoder_samples.set(s.encoder);
+    counts.other.set(s.other);
+    counts.malformed.set(s.wrong_size + s.invalid + s.decode_failed + s.encoder_invalid);
+    counts.reordered.set(s.reordered);
+    counts.duplicates.set(s.duplicates);
+    counts.lost_packets.set(s.lost);
+    counts.clock_jumps.set(s.clock_jumps);
   }
 
   // --- assemble stage -----------------------------------------------------------------------
@@ -200,8 +200,8 @@ struct Pipeline::Impl final : pipeline::ScanSink {
           e.points >= 0 ? *packets[static_cast<std::size_t>(e.points)] : scratch_points;
       builder.on_event(e.event, points);
       if (e.event.kind == pipeline::PacketKind::kEncoder) {
-        encoder_gaps.set(builder.encoder_stats().gaps);
-        encoder_missing.set(builder.encoder_stats().missing_sequences);
+        counts.encoder_gaps.set(builder.encoder_stats().gaps);
+        counts.encoder_missing.set(builder.encoder_stats().missing_sequences);
       }
       if (e.points >= 0) (void)free_packets.push(e.points);  // never full: one entry per buffer
       assemble_latency.record_ns(platform::monotonic_ns() - e.queued_mono_ns);
@@ -228,16 +228,16 @@ struct Pipeline::Impl final : pipeline::ScanSink {
     filling = -1;
     switch (end) {
       case pipeline::ScanEnd::kComplete:
-        scans_complete.add();
+        counts.scans_complete.add();
         break;
       case pipeline::ScanEnd::kBroken:
-        scans_broken.add();
+        counts.scans_broken.add();
         break;
       case pipeline::ScanEnd::kIncomplete:
-        scans_incomplete.add();
+        counts.scans_incomplete.add();
         break;
       case pipeline::ScanEnd::kOverflow:
-        scans_overflow.add();
+        counts.scans_overflow.add();
         break;
     }
     const uint64_t index = scan_index++;
@@ -255,7 +255,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
     }
     const int old = mailbox.exchange(s);
     if (old >= 0) {
-      scans_superseded.add();  // the localizer was busy: the newest scan is kept
+      counts.scans_superseded.add();  // the localizer was busy: the newest scan is kept
       spare_slot = old;
     }
   }
@@ -271,13 +271,13 @@ struct Pipeline::Impl final : pipeline::ScanSink {
         continue;
       }
       if (stop.load(std::memory_order_relaxed)) {
-        scans_dropped_stop.add();
+        counts.scans_dropped_stop.add();
       } else {
         localize_slot(*slots[static_cast<std::size_t>(s)]);
         if (++localized_count == static_cast<uint64_t>(config.warmup_scans)) warm.store(true);
         watch.maybe_mark(warm.load());
         if (warm.load() && localized_count > static_cast<uint64_t>(config.warmup_scans)) {
-          localized_after_warmup.add();
+          counts.localized_after_warmup.add();
         }
       }
       (void)free_slots.push(s);
@@ -300,8 +300,8 @@ struct Pipeline::Impl final : pipeline::ScanSink {
     int64_t none = -1;  // the first scan's localize() time, kept apart from the later ones'
     first_localize_ns.compare_exchange_strong(none, t1 - t0, std::memory_order_relaxed);
     scan_to_pose.record_ns(t1 - slot.completed_mono_ns);
-    (r.result.success ? localized : not_localized).add();
-    if (r.result.budget_exhausted) budget_exhausted.add();
+    (r.result.success ? counts.localized : counts.not_localized).add();
+    if (r.result.budget_exhausted) counts.budget_exhausted.add();
     r.scan = slot.index;
     r.scan_start_ns = slot.report.start_ns;
     r.scan_end_ns = slot.report.end_ns;
@@ -310,7 +310,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
     r.scan_points = p.size();
     r.lost_packets = slot.report.lost_lidar_packets;
     r.issues = static_cast<uint32_t>(slot.report.issues.size());
-    if (!results.push(r)) results_dropped.add();
+    if (!results.push(r)) counts.results_dropped.add();
   }
 
   // A stage that throws stops the pipeline; its done flag is set either way so the others end.
@@ -353,11 +353,7 @@ struct Pipeline::Impl final : pipeline::ScanSink {
 
   std::atomic<bool> stop{false}, warm{false};
   std::atomic<bool> receiver_done{false}, assembler_done{false}, localizer_done{false};
-  Counter datagrams, lidar_packets, encoder_samples, other, malformed, reordered, duplicates,
-      lost_packets, clock_jumps, rx_dropped, encoder_gaps, encoder_missing;
-  Counter scans_complete, scans_broken, scans_incomplete, scans_overflow, scans_superseded,
-      scans_dropped_stop;
-  Counter localized, not_localized, budget_exhausted, results_dropped, localized_after_warmup;
+  PipelineCountsOf<Counter> counts;
   LatencyHistogram receive_latency, assemble_latency, localize_latency, scan_to_pose;
   std::atomic<int64_t> first_localize_ns{-1};                      // -1: no scan localized yet
   StageAllocations alloc_receive, alloc_assemble, alloc_localize;  // written at stage end
@@ -406,28 +402,7 @@ bool Pipeline::pop_result(PoseRecord& out) noexcept { return impl_->results.pop(
 PipelineStats Pipeline::stats() const noexcept {
   const Impl& m = *impl_;
   PipelineStats s;
-  s.datagrams = m.datagrams.get();
-  s.lidar_packets = m.lidar_packets.get();
-  s.encoder_samples = m.encoder_samples.get();
-  s.other = m.other.get();
-  s.malformed = m.malformed.get();
-  s.reordered = m.reordered.get();
-  s.duplicates = m.duplicates.get();
-  s.lost_packets = m.lost_packets.get();
-  s.clock_jumps = m.clock_jumps.get();
-  s.rx_dropped = m.rx_dropped.get();
-  s.encoder_gaps = m.encoder_gaps.get();
-  s.encoder_missing = m.encoder_missing.get();
-  s.scans_complete = m.scans_complete.get();
-  s.scans_broken = m.scans_broken.get();
-  s.scans_incomplete = m.scans_incomplete.get();
-  s.scans_overflow = m.scans_overflow.get();
-  s.scans_superseded = m.scans_superseded.get();
-  s.scans_dropped_stop = m.scans_dropped_stop.get();
-  s.localized = m.localized.get();
-  s.not_localized = m.not_localized.get();
-  s.budget_exhausted = m.budget_exhausted.get();
-  s.results_dropped = m.results_dropped.get();
+  static_cast<PipelineCounts&>(s) = m.counts.map([](const Counter& c) { return c.get(); });
   s.receive = percentiles(m.receive_latency);
   s.assemble = percentiles(m.assemble_latency);
   s.localize = percentiles(m.localize_latency);
@@ -439,7 +414,6 @@ PipelineStats Pipeline::stats() const noexcept {
     s.alloc_assemble = m.alloc_assemble;
     s.alloc_localize = m.alloc_localize;
   }
-  s.localized_after_warmup = m.localized_after_warmup.get();
   return s;
 }
 

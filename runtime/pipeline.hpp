@@ -53,34 +53,70 @@ struct StageAllocations {  // heap allocations of a stage's thread after warm-up
   uint64_t after_warmup = 0;
 };
 
-struct PipelineStats {
+// The pipeline's event counts, declared once: the stages bump PipelineCountsOf<platform::Counter>
+// (relaxed atomics) and stats() returns the same struct of plain numbers (map()).
+template <typename Count>
+struct PipelineCountsOf {
   // receive
-  uint64_t datagrams = 0, lidar_packets = 0, encoder_samples = 0, other = 0;
-  uint64_t malformed = 0;  // wrong size, bad flag/stamp, failed decode or encoder check
-  uint64_t reordered = 0, duplicates = 0, lost_packets = 0, clock_jumps = 0;
-  uint64_t rx_dropped = 0;  // no free packet buffer / queue full (live): dropped
+  Count datagrams{}, lidar_packets{}, encoder_samples{}, other{};
+  Count malformed{};  // wrong size, bad flag/stamp, failed decode or encoder check
+  Count reordered{}, duplicates{}, lost_packets{}, clock_jumps{};
+  Count rx_dropped{};  // no free packet buffer / queue full (live): dropped
   // encoder stream (assemble thread's track): gaps > max_encoder_gap_ns, sequence numbers missed
-  uint64_t encoder_gaps = 0, encoder_missing = 0;
+  Count encoder_gaps{}, encoder_missing{};
   // assemble
-  uint64_t scans_complete = 0, scans_broken = 0, scans_incomplete = 0, scans_overflow = 0;
-  uint64_t scans_superseded = 0;    // replaced in the mailbox by a newer scan (localizer busy)
-  uint64_t scans_dropped_stop = 0;  // waiting when a stop was requested
+  Count scans_complete{}, scans_broken{}, scans_incomplete{}, scans_overflow{};
+  Count scans_superseded{};    // replaced in the mailbox by a newer scan (localizer busy)
+  Count scans_dropped_stop{};  // waiting when a stop was requested
   // localize
-  uint64_t localized = 0, not_localized = 0;
-  uint64_t budget_exhausted = 0;  // scans whose localize() ran out of time_budget_ms
-  uint64_t results_dropped = 0;   // the owner did not poll results fast enough
+  Count localized{}, not_localized{};
+  Count budget_exhausted{};        // scans whose localize() ran out of time_budget_ms
+  Count results_dropped{};         // the owner did not poll results fast enough
+  Count localized_after_warmup{};  // scans the localize allocations are over
+
+  // Every count through f, into the same struct of f's type. Designated in declaration order:
+  // the compiler rejects a misordered one and warns about a missing one (-Wextra).
+  template <typename F>
+  [[nodiscard]] auto map(F f) const -> PipelineCountsOf<decltype(f(datagrams))> {
+    return {.datagrams = f(datagrams),
+            .lidar_packets = f(lidar_packets),
+            .encoder_samples = f(encoder_samples),
+            .other = f(other),
+            .malformed = f(malformed),
+            .reordered = f(reordered),
+            .duplicates = f(duplicates),
+            .lost_packets = f(lost_packets),
+            .clock_jumps = f(clock_jumps),
+            .rx_dropped = f(rx_dropped),
+            .encoder_gaps = f(encoder_gaps),
+            .encoder_missing = f(encoder_missing),
+            .scans_complete = f(scans_complete),
+            .scans_broken = f(scans_broken),
+            .scans_incomplete = f(scans_incomplete),
+            .scans_overflow = f(scans_overflow),
+            .scans_superseded = f(scans_superseded),
+            .scans_dropped_stop = f(scans_dropped_stop),
+            .localized = f(localized),
+            .not_localized = f(not_localized),
+            .budget_exhausted = f(budget_exhausted),
+            .results_dropped = f(results_dropped),
+            .localized_after_warmup = f(localized_after_warmup)};
+  }
+};
+using PipelineCounts = PipelineCountsOf<uint64_t>;
+
+struct PipelineStats : PipelineCounts {
   // latency [ms]: p50 / p95 / p99 / max
   struct Percentiles {
     uint64_t count = 0;
     double p50 = 0, p95 = 0, p99 = 0, max = 0;
   };
-  Percentiles receive;       // kernel receive stamp -> decoded (live only)
-  Percentiles assemble;      // event queued -> assembled
-  Percentiles localize;      // localize() per scan
+  Percentiles receive;           // kernel receive stamp -> decoded (live only)
+  Percentiles assemble;          // event queued -> assembled
+  Percentiles localize;          // localize() per scan
   double first_localize_ms = 0;  // the first scan's localize() (0: none yet), also in `localize`
-  Percentiles scan_to_pose;  // scan complete -> pose ready
+  Percentiles scan_to_pose;      // scan complete -> pose ready
   StageAllocations alloc_receive, alloc_assemble, alloc_localize;
-  uint64_t localized_after_warmup = 0;  // scans the localize allocations are over
 };
 
 struct PipelineSetup {  // made by the caller at start-up; must outlive the Pipeline
