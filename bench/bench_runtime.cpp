@@ -41,7 +41,6 @@
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/localize/model_voter.hpp"
 #include "localizer/place_db/place_db.hpp"
-#include "localizer/voting/voting_model_yaml.hpp"
 #include "pipeline/packet_stage.hpp"
 #include "pipeline/scan_assembler.hpp"
 #include "pipeline/scan_builder.hpp"

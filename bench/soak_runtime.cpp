@@ -35,7 +35,6 @@
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/localize/model_voter.hpp"
 #include "localizer/place_db/place_db.hpp"
-#include "localizer/voting/voting_model_yaml.hpp"
 #include "platform/clock.hpp"
 #include "platform/signals.hpp"
 #include "platform/thread.hpp"

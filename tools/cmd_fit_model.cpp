@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "config/mount_yaml.hpp"
+#include "config/voting_model_yaml.hpp"
 #include "localizer/voting/voting_model.hpp"
-#include "localizer/voting/voting_model_yaml.hpp"
 #include "platform/worker_pool.hpp"
 #include "tools/commands.hpp"
 #include "tools/localize_options.hpp"
@@ -53,7 +53,7 @@ void run(const Options& o) {
   std::fprintf(stderr, "\n");
   localizer::VotingModel model = localizer::fit_voting_model(training, localizer::FitConfig{});
   model.descriptor = localizer::voting_section(setup.features.intensity);
-  write_voting_model_yaml(o.out, model);
+  config::write_voting_model_yaml(o.out, model);
   std::printf("fit-model: %zu scans, %zu votes, d_max %.1f m -> %s\n", scans, training.size(),
               model.d_max_m, o.out.c_str());
   std::printf("%-12s %8s %8s %10s %10s\n", "tau <", "votes", "lambda", "sigma m", "cdf rms");

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "config/voting_model_yaml.hpp"
 #include "localizer/voting/model_plot.hpp"
-#include "localizer/voting/voting_model_yaml.hpp"
 #include "tools/commands.hpp"
 
 namespace ishot::tools {
@@ -37,7 +37,7 @@ void add_plot_model_command(CLI::App& app) {
   cmd->add_option("--pdf-max", o->plot.pdf_max_m, "Upper panel distance range, m")
       ->default_val(o->plot.pdf_max_m);
   cmd->callback([o] {
-    const localizer::VotingModel model = localizer::read_voting_model_yaml(o->model);
+    const localizer::VotingModel model = config::read_voting_model_yaml(o->model);
     std::vector<localizer::TrainingVote> votes;
     if (!o->votes.empty()) votes = localizer::read_training_votes_csv(o->votes);
     localizer::write_voting_model_plot_png(o->out, model, votes, o->plot);

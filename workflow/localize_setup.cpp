@@ -5,8 +5,8 @@
 
 #include "config/intensity_lut_yaml.hpp"
 #include "config/vehicle_config.hpp"
+#include "config/voting_model_yaml.hpp"
 #include "localizer/localize/model_voter.hpp"
-#include "localizer/voting/voting_model_yaml.hpp"
 #include "workflow/map_inputs.hpp"
 
 namespace ishot::workflow {
@@ -21,7 +21,7 @@ LocalizeSetup::LocalizeSetup(const std::filesystem::path& db_path, const std::st
                                                        localizer::CountingVoterConfig{});
   } else {
     require_file(model, "--model");
-    voter = std::make_unique<localizer::ModelVoter>(localizer::read_voting_model_yaml(model),
+    voter = std::make_unique<localizer::ModelVoter>(config::read_voting_model_yaml(model),
                                                     db.view(), voter_config);
   }
   localizer = std::make_unique<localizer::Localizer>(db.view(), features.features,

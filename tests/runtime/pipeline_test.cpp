@@ -23,7 +23,7 @@
 #include "driver/io/pcap_writer.hpp"
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/localize/model_voter.hpp"
-#include "localizer/voting/voting_model_yaml.hpp"
+#include "config/voting_model_yaml.hpp"
 #include "runtime/datagram_source.hpp"
 #include "runtime/pipeline.hpp"
 #include "sim/sensor/live.hpp"
@@ -45,7 +45,7 @@ struct Localization {
   explicit Localization(const ishot::test::TinyMap& m)
       : db(m.db),
         features(ishot::localizer::feature_config_from_db(db.view())),
-        voter(ishot::localizer::read_voting_model_yaml(m.model), db.view()),
+        voter(ishot::config::read_voting_model_yaml(m.model), db.view()),
         localizer(db.view(), features.features, features.intensity,
                   ishot::localizer::LocalizerConfig{}, voter, 2),
         lut(ishot::config::read_intensity_lut(m.intensity)),

@@ -1,4 +1,4 @@
-#include "localizer/voting/voting_model_yaml.hpp"
+#include "config/voting_model_yaml.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -9,38 +9,21 @@
 #include <sstream>
 #include <string_view>
 
-namespace ishot::localizer {
+#include "config/yaml_util.hpp"
+
+namespace ishot::config {
+
+using localizer::VotingBin;
+using localizer::VotingModel;
 
 namespace {
 
 constexpr const char* kFormat = "ishot-voting-model";
-using E = VotingModelError;
-
-// The strict style of config/yaml_util.hpp (not included: localizer does not depend on config/).
-void reject_unknown_keys(const YAML::Node& map, std::initializer_list<std::string_view> known,
-                         const std::string& where) {
-  if (!map.IsMap()) throw E(where + ": expected a mapping");
-  for (const auto& item : map) {
-    const auto key = item.first.as<std::string>();
-    bool ok = false;
-    for (const std::string_view k : known) ok = ok || key == k;
-    if (!ok) {
-      std::string list;
-      for (const std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      throw E(where + ": unknown key '" + key + "' (known: " + list + ")");
-    }
-  }
-}
+using E = localizer::VotingModelError;
 
 template <typename T>
 T scalar(const YAML::Node& map, const std::string& key, const std::string& where) {
-  const YAML::Node n = map[key];
-  if (!n) throw E(where + ": missing key '" + key + "'");
-  try {
-    return n.as<T>();
-  } catch (const YAML::Exception&) {
-    throw E(where + "." + key + ": not a valid value: '" + (n.IsScalar() ? n.Scalar() : "?") + "'");
-  }
+  return yaml_util::scalar<T, E>(map, key, where);
 }
 
 double finite(const YAML::Node& map, const std::string& key, const std::string& where) {
@@ -92,7 +75,8 @@ VotingModel parse_voting_model_yaml(const std::string& text, const std::string& 
   } catch (const YAML::Exception& e) {
     throw E(source + ": not valid YAML: " + e.what());
   }
-  reject_unknown_keys(root, {"format", "version", "descriptor", "d_max_m", "bins"}, source);
+  yaml_util::reject_unknown_keys<E>(root, {"format", "version", "descriptor", "d_max_m", "bins"},
+                                    source);
   if (scalar<std::string>(root, "format", source) != kFormat) {
     throw E(source + ": format: expected '" + std::string(kFormat) + "'");
   }
@@ -108,7 +92,8 @@ VotingModel parse_voting_model_yaml(const std::string& text, const std::string& 
   for (std::size_t k = 0; k < bins.size(); ++k) {
     const std::string where = source + ": bins[" + std::to_string(k) + "]";
     const YAML::Node n = bins[k];
-    reject_unknown_keys(n, {"tau_max", "lambda", "sigma_m", "votes", "cdf_rms_error"}, where);
+    yaml_util::reject_unknown_keys<E>(n, {"tau_max", "lambda", "sigma_m", "votes", "cdf_rms_error"},
+                                      where);
     VotingBin b;
     b.tau_max = finite(n, "tau_max", where);
     b.lambda = finite(n, "lambda", where);
@@ -121,7 +106,7 @@ VotingModel parse_voting_model_yaml(const std::string& text, const std::string& 
   }
   try {
     model.validate();
-  } catch (const VotingModelError& e) {
+  } catch (const localizer::VotingModelError& e) {
     throw E(source + ": " + e.what());
   }
   return model;
@@ -135,4 +120,4 @@ VotingModel read_voting_model_yaml(const std::filesystem::path& path) {
   return parse_voting_model_yaml(ss.str(), path.string());
 }
 
-}  // namespace ishot::localizer
+}  // namespace ishot::config

@@ -1,5 +1,5 @@
 // The voting model file: exact round trip, and refusal of bad files with the key named.
-#include "localizer/voting/voting_model_yaml.hpp"
+#include "config/voting_model_yaml.hpp"
 
 #include <gtest/gtest.h>
 
@@ -12,6 +12,8 @@
 
 namespace ishot::localizer {
 namespace {
+
+using namespace ishot::config;
 
 VotingModel sample_model() {
   VotingModel m;
