@@ -28,13 +28,7 @@ class Localizer {
   Localizer(const std::string& db, const std::optional<std::string>& model,
             const std::optional<std::string>& intensity, const Knobs& knobs)
       : pool_(platform::ThreadFactory{}, {worker_count(knobs.threads), "ishot-loc", -1}) {
-    if (!(knobs.xi >= 0.001 && knobs.xi <= 0.999))
-      throw workflow::InputError("xi must be 0.001..0.999");
-    if (knobs.config.max_candidates < 1 || knobs.config.max_candidates > 1000) {
-      throw workflow::InputError("max_candidates must be 1..1000");
-    }
-    if (!(knobs.config.time_budget_ms >= 0.0))
-      throw workflow::InputError("time_budget_ms must be >= 0");
+    workflow::check_localize_knobs(knobs.config, knobs.xi);
     localizer::LocalizerConfig config = knobs.config;
     config.seed = knobs.seed;
     localizer::VoterConfig voter;

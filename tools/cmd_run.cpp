@@ -126,7 +126,7 @@ void add_common(CLI::App& cmd, Options& o) {
                  "Wall-clock budget of one scan's localization [ms], 0 = unbounded (overrides "
                  "localize.time_budget_ms, default " +
                      std::to_string(std::lround(config::kVehicleTimeBudgetMs)) + ")")
-      ->check(CLI::Range(0.0, 1e7));
+      ->check(CLI::Range(workflow::knobs::kTimeBudgetMs.min, workflow::knobs::kTimeBudgetMs.max));
 }
 
 void wire(CLI::App* cmd, const std::shared_ptr<Options>& o, bool live) {

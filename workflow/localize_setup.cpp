@@ -1,6 +1,7 @@
 #include "workflow/localize_setup.hpp"
 
 #include <map>
+#include <sstream>
 #include <string>
 
 #include "config/intensity_lut_yaml.hpp"
@@ -32,6 +33,23 @@ localizer::LocalizerConfig default_localizer_config() {
   localizer::LocalizerConfig c;
   c.time_budget_ms = config::kVehicleTimeBudgetMs;
   return c;
+}
+
+void check_localize_knobs(const localizer::LocalizerConfig& c, double xi) {
+  const auto check = [](const char* name, double v, const KnobRange& r) {
+    if (!(v >= r.min && v <= r.max)) {  // NaN fails too
+      std::ostringstream m;
+      m << name << " must be " << r.min << ".." << r.max << ", got " << v;
+      throw InputError(m.str());
+    }
+  };
+  check("xi", xi, knobs::kXi);
+  check("max_candidates", c.max_candidates, knobs::kMaxCandidates);
+  check("time_budget_ms", c.time_budget_ms, knobs::kTimeBudgetMs);
+  check("max_free_space_violation", c.max_free_space_violation, knobs::kMaxFreeSpaceViolation);
+  check("min_constraint", c.min_weakest_constraint, knobs::kMinWeakestConstraint);
+  check("max_slack", c.max_slack, knobs::kMaxSlack);
+  check("competitors", c.uniqueness.competitors, knobs::kCompetitors);
 }
 
 std::optional<calib::IntensityLut> read_lut_for(const localizer::DbFeatures& f,

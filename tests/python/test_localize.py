@@ -119,6 +119,12 @@ def test_bad_input_raises_with_the_reason(python_map, tmp_path):
         ishot.Localizer(path, max_candidate=3)  # a misspelt option is not ignored
     with pytest.raises(ishot.InputError, match="xi must be"):
         ishot.Localizer(path, xi=1.5)
+    # Every knob is checked against the CLI's range, not only some.
+    for knob, bad in [("max_slack", -1.0), ("min_constraint", 2.0), ("competitors", 101),
+                      ("max_free_space_violation", float("nan")), ("time_budget_ms", -5.0),
+                      ("max_candidates", 0)]:
+        with pytest.raises(ishot.InputError, match=knob + " must be"):
+            ishot.Localizer(path, **{knob: bad})
     with pytest.raises(ishot.InputError, match="does not exist"):
         ishot.Localizer(str(tmp_path / "none.ishotdb"))
     damaged = tmp_path / "damaged.ishotdb"
