@@ -11,40 +11,33 @@ namespace ishot::tools {
 namespace {
 
 void print_text(const ReplayOptions& o, const driver::CaptureSummary& s) {
+  const auto u = [](uint64_t v) { return static_cast<unsigned long long>(v); };  // for %llu
   std::printf("capture          %s\n", o.capture.c_str());
   std::printf(
       "packets          lidar %llu, position %llu, encoder %llu, other %llu, malformed %llu\n",
-      static_cast<unsigned long long>(s.lidar_packets),
-      static_cast<unsigned long long>(s.position_packets),
-      static_cast<unsigned long long>(s.encoder_packets),
-      static_cast<unsigned long long>(s.other_packets + s.pcap.non_udp),
-      static_cast<unsigned long long>(s.malformed_packets + s.pcap.malformed + s.pcap.truncated));
+      u(s.lidar_packets), u(s.position_packets), u(s.encoder_packets),
+      u(s.other_packets + s.pcap.non_udp),
+      u(s.malformed_packets + s.pcap.malformed + s.pcap.truncated));
   std::printf("sensor           %s (product byte 0x%02X)%s\n",
               std::string(to_string(s.model.model)).c_str(), s.product_id,
               s.model.product_id_agrees ? "" : " - product byte overruled");
   std::printf("                 %s\n", s.model.reason.c_str());
   std::printf("return mode      %s\n", s.return_mode.c_str());
   std::printf("rotation         %.1f rpm, %.2f rotations, %llu frames (first and last partial)\n",
-              s.rpm, s.rpm / 60.0 * s.duration_s(), static_cast<unsigned long long>(s.frames));
+              s.rpm, s.rpm / 60.0 * s.duration_s(), u(s.frames));
   std::printf("duration         %.3f s of LiDAR data\n", s.duration_s());
   std::printf(
       "gaps             %llu lost packets in %llu gaps, %llu reordered and %llu duplicate packets "
       "dropped\n",
-      static_cast<unsigned long long>(s.lost_packets), static_cast<unsigned long long>(s.gaps),
-      static_cast<unsigned long long>(s.reordered_dropped),
-      static_cast<unsigned long long>(s.duplicates_dropped));
-  std::printf("position         %llu with a valid $GPRMC, PPS %s\n",
-              static_cast<unsigned long long>(s.gprmc_valid),
+      u(s.lost_packets), u(s.gaps), u(s.reordered_dropped), u(s.duplicates_dropped));
+  std::printf("position         %llu with a valid $GPRMC, PPS %s\n", u(s.gprmc_valid),
               s.last_pps.empty() ? "n/a" : s.last_pps.c_str());
   if (s.encoder_packets > 0) {
     std::printf(
         "encoder          %llu samples accepted, %u counts/rev, %.2f mount rotations, %llu gaps, "
         "%llu missing sequence numbers, %llu backwards, %llu duplicates\n",
-        static_cast<unsigned long long>(s.encoder.accepted), s.encoder_counts_per_rev,
-        s.mount_rotations, static_cast<unsigned long long>(s.encoder.gaps),
-        static_cast<unsigned long long>(s.encoder.missing_sequences),
-        static_cast<unsigned long long>(s.encoder.backwards),
-        static_cast<unsigned long long>(s.encoder.duplicates));
+        u(s.encoder.accepted), s.encoder_counts_per_rev, s.mount_rotations, u(s.encoder.gaps),
+        u(s.encoder.missing_sequences), u(s.encoder.backwards), u(s.encoder.duplicates));
   }
   if (s.pcap.file_truncated)
     std::printf("warning          the capture file ends inside a record (truncated)\n");
