@@ -2,11 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <exception>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <stdexcept>
@@ -110,14 +112,33 @@ class ScanSampler {
       Vector2d tangent;
       const Vector2d on_route =
           point_along(route_, uniform(hash_key(k, 1), 0.0, length_), &tangent);
+      // Either side of the route; with a minimum offset, |offset| in [min, max].
       const double offset =
-          uniform(hash_key(k, 2), -set.max_offset_from_route_m, set.max_offset_from_route_m);
+          set.min_offset_from_route_m > 0.0
+              ? (uniform01(hash_key(k, 3)) < 0.5 ? -1.0 : 1.0) *
+                    uniform(hash_key(k, 2), set.min_offset_from_route_m,
+                            set.max_offset_from_route_m)
+              : uniform(hash_key(k, 2), -set.max_offset_from_route_m, set.max_offset_from_route_m);
       const Vector2d p = on_route + offset * Vector2d(-tangent.y(), tangent.x());
       if (!world_.is_free(p.x(), p.y(), set.clearance_m)) continue;
+      // Off the route means off all of it, not only the stretch the offset was taken from.
+      if (distance_to_route_m(p) < set.min_offset_from_route_m) continue;
       if (near_structure && world_.is_free(p.x(), p.y(), set.clearance_m + 3.0)) continue;
       return p;
     }
     throw std::runtime_error("no free scan position found near the route (world too crowded?)");
+  }
+
+  // The distance from p to the nearest point of the route [m].
+  [[nodiscard]] double distance_to_route_m(const Vector2d& p) const {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 1; i < route_.size(); ++i) {
+      const Vector2d a = route_[i - 1], d = route_[i] - a;
+      const double len2 = d.squaredNorm();
+      const double t = len2 > 0.0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+      best = std::min(best, (a + t * d - p).norm());
+    }
+    return best;
   }
 
  private:
@@ -230,14 +251,18 @@ void write_scenario_yaml(const std::filesystem::path& path, const ScenarioConfig
   auto set = [&](const char* name, const ScanSetConfig& s) {
     e << YAML::Key << name << YAML::Value << YAML::BeginMap << YAML::Key << "scans" << YAML::Value
       << s.scans << YAML::Key << "max_offset_from_route_m" << YAML::Value
-      << s.max_offset_from_route_m << YAML::Key << "clearance_m" << YAML::Value << s.clearance_m
-      << YAML::EndMap;
+      << s.max_offset_from_route_m;
+    if (s.min_offset_from_route_m > 0.0) {
+      e << YAML::Key << "min_offset_from_route_m" << YAML::Value << s.min_offset_from_route_m;
+    }
+    e << YAML::Key << "clearance_m" << YAML::Value << s.clearance_m << YAML::EndMap;
   };
   e << YAML::Key << "sets" << YAML::Value << YAML::BeginMap;
   set("train", c.train);
   set("gator", c.gator);
   set("pole", c.pole);
   set("occlusion", c.occlusion);
+  if (c.offroute.scans > 0) set("offroute", c.offroute);
   e << YAML::EndMap;
   e << YAML::Key << "calibration_drive_s" << YAML::Value << c.calibration_drive_s << YAML::Key
     << "scan_duration_s" << YAML::Value << c.scan_duration_s << YAML::Key << "pole_height_m"
@@ -296,6 +321,7 @@ ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed) {
       c.gator.scans = 6;
       c.pole.scans = 4;
       c.occlusion.scans = 4;
+      c.offroute.scans = 6;
       break;
     case ScenarioSize::kPaper:
       c.world = world_for(400.0);
@@ -304,6 +330,7 @@ ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed) {
       c.gator.scans = 58;  // the paper's set sizes
       c.pole.scans = 41;
       c.occlusion.scans = 31;
+      c.offroute.scans = 30;
       break;
   }
   c.pole.clearance_m = 1.0;  // a person holding a pole, no vehicle
@@ -321,6 +348,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
        {"map", "calibration", "train", "test/gator", "test/pole", "test/occlusion", "truth"}) {
     std::filesystem::create_directories(out / dir);
   }
+  if (c.offroute.scans > 0) std::filesystem::create_directories(out / "test/offroute");
   say("generating the world (" + std::to_string(static_cast<int>(c.world.size_x_m)) + " m x " +
       std::to_string(static_cast<int>(c.world.size_y_m)) + " m, seed " + std::to_string(c.seed) +
       ")");
@@ -364,6 +392,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   add_set("gator", c.gator, 2);
   add_set("pole", c.pole, 3);
   add_set("occlusion", c.occlusion, 4);
+  add_set("offroute", c.offroute, 5);  // last: the other sets' recordings keep their seeds
 
   // Jobs: the mapping drive first (the longest), then the rest.
   std::vector<std::unique_ptr<Job>> jobs;
@@ -444,7 +473,8 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   write_mount_yaml(out / "map" / "mount.yaml", jobs[0]->summary.mount);
   write_tum(out / "calibration" / "trajectory.tum", calibration_trajectory);
   write_mount_yaml(out / "calibration" / "mount.yaml", jobs[1]->summary.mount);
-  for (const char* set : {"train", "gator", "pole", "occlusion"}) {
+  for (const char* set : {"train", "gator", "pole", "occlusion", "offroute"}) {
+    if (std::string(set) == "offroute" && c.offroute.scans == 0) continue;
     std::vector<Scan> members;
     const std::filesystem::path dir =
         std::string(set) == "train" ? out / "train" : out / "test" / set;
@@ -466,15 +496,15 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
                       SimLidar(c.recording.lidar, c.epoch_ns, 0).intensity().true_lut());
   {
     std::ofstream csv(out / "truth" / "scans.csv");
-    csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,occluders\n";
+    csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,occluders\n";
     for (const Scan& s : scans) {
       const Eigen::Vector3d t = s.T_world_base.translation();
       char line[200];
       std::snprintf(
-          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%zu\n", s.set.c_str(), s.index, t.x(),
-          t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
+          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%zu\n", s.set.c_str(), s.index,
+          t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
           s.set == "pole" ? s.sensor_height_m : c.recording.mount.base_mount_translation_m.z(),
-          s.occluders.size());
+          sampler.distance_to_route_m(t.head<2>()), s.occluders.size());
       csv << line;
     }
   }
@@ -482,10 +512,11 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   overlays.polylines.push_back({route, {230, 30, 30}, 2});
   overlays.polylines.push_back({calibration_route, {255, 140, 0}, 2});
   for (const Scan& s : scans) {
-    const std::array<uint8_t, 3> rgb = s.set == "train"   ? std::array<uint8_t, 3>{60, 160, 60}
-                                       : s.set == "gator" ? std::array<uint8_t, 3>{128, 0, 200}
-                                       : s.set == "pole"  ? std::array<uint8_t, 3>{255, 105, 180}
-                                                          : std::array<uint8_t, 3>{220, 0, 220};
+    const std::array<uint8_t, 3> rgb = s.set == "train"      ? std::array<uint8_t, 3>{60, 160, 60}
+                                       : s.set == "gator"    ? std::array<uint8_t, 3>{128, 0, 200}
+                                       : s.set == "pole"     ? std::array<uint8_t, 3>{255, 105, 180}
+                                       : s.set == "offroute" ? std::array<uint8_t, 3>{0, 120, 255}
+                                                             : std::array<uint8_t, 3>{220, 0, 220};
     overlays.markers.push_back({s.T_world_base.translation().head<2>(), rgb, 4});
   }
   render_top_down_png(world, out / "truth" / "site.png", c.world.size_x_m > 250 ? 0.5 : 0.25,

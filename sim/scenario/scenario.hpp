@@ -2,8 +2,9 @@
 // Scenario generation: the paper's datasets, simulated (`ishot simulate`). One seeded world; a
 // mapping drive along its roads; a calibration drive; a training set of static scans; test sets
 // gator (vehicle, within 10 m of the mapping route, random heading), pole (no vehicle, sensor
-// levelled at 0.8-2.5 m) and occlusion (next to structures, with people and crates close by that
-// the map does not have). Output layout: docs/simulator.md. Same config -> same bytes.
+// levelled at 0.8-2.5 m), occlusion (next to structures, with people and crates close by that
+// the map does not have) and offroute (vehicle, 8-15 m from every part of the mapping route).
+// Output layout: docs/simulator.md. Same config -> same bytes.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -25,7 +26,9 @@ enum class ScenarioSize : uint8_t { kTiny, kSmall, kPaper };
 struct ScanSetConfig {
   int scans = 0;
   double max_offset_from_route_m = 10.0;  // scan positions within this of the mapping route
-  double clearance_m = 3.0;               // free ground around the sensor (vehicle footprint)
+  // > 0: and at least this far from every part of the route (the offroute set).
+  double min_offset_from_route_m = 0.0;
+  double clearance_m = 3.0;  // free ground around the sensor (vehicle footprint)
 };
 
 struct ScenarioConfig {
@@ -37,6 +40,10 @@ struct ScenarioConfig {
   double calibration_drive_s = 120.0;
   double scan_duration_s = 4.6;  // two mount rotations at 0.5 rev/s plus 0.3 s either side
   ScanSetConfig train, gator, pole, occlusion;
+  // Vehicle scans 8-15 m from the mapping route, any heading: the parts of the site the mapping
+  // drive saw only partly (a real vehicle stops off the mapped route). Made only with scans > 0.
+  ScanSetConfig offroute{
+      .scans = 0, .max_offset_from_route_m = 15.0, .min_offset_from_route_m = 8.0};
   double pole_height_min_m = 0.8;
   double pole_height_max_m = 2.5;
   int occluders_min = 1, occluders_max = 3;      // people / crates placed 1.2-3.5 m from the sensor

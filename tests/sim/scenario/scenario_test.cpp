@@ -240,3 +240,67 @@ TEST(Scenario, OcclusionScansHaveCloseOccludersTheMapLacks) {
 
 }  // namespace
 }  // namespace ishot::sim
+
+namespace ishot::sim {
+namespace {
+
+// The offroute set: vehicle scans 8-15 m from every part of the mapping route, which the other
+// sets do not feel (their recordings keep their bytes).
+TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
+  const auto root = test::temp_dir();
+  ScenarioConfig c = minimal(9, 2);
+  c.route.max_length_m = 20.0;
+  (void)generate_scenario(c, root / "without");
+  EXPECT_FALSE(std::filesystem::exists(root / "without/test/offroute"));
+  c.offroute.scans = 3;
+  (void)generate_scenario(c, root / "with");
+  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
+            read_all(root / "without/test/occlusion/scan_000.pcap"));
+
+  std::vector<Eigen::Vector2d> route;  // the mapping drive's positions, every 0.1 s
+  {
+    std::ifstream tum(root / "with/map/trajectory.tum");
+    std::string row;
+    while (std::getline(tum, row)) {
+      if (row.empty() || row[0] == '#') continue;
+      std::istringstream f(row);
+      double t, x, y;
+      f >> t >> x >> y;
+      route.emplace_back(x, y);
+    }
+  }
+  ASSERT_GT(route.size(), 10u);
+  const auto scans = read_ground_truth(root / "with/test/offroute/ground_truth.csv");
+  ASSERT_EQ(scans.size(), 3u);
+  for (const Eigen::Isometry3d& T : scans) {
+    double nearest = 1e9;
+    for (const Eigen::Vector2d& p : route) {
+      nearest = std::min(nearest, (p - T.translation().head<2>()).norm());
+    }
+    EXPECT_GE(nearest, 8.0);
+    EXPECT_LE(nearest, 15.5);  // the offset, plus the spacing of the drive's samples
+  }
+  std::ifstream csv(root / "with/truth/scans.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,occluders");
+  int offroute = 0;
+  while (std::getline(csv, line)) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream f(line);
+    std::string set;
+    double scan, x, y, z, yaw, height, distance;
+    f >> set >> scan >> x >> y >> z >> yaw >> height >> distance;
+    if (set == "offroute") {
+      ++offroute;
+      EXPECT_GE(distance, 8.0);
+      EXPECT_LE(distance, 15.0);
+    } else {
+      EXPECT_LE(distance, 10.0) << set;  // the other sets stand within 10 m of the route
+    }
+  }
+  EXPECT_EQ(offroute, 3);
+}
+
+}  // namespace
+}  // namespace ishot::sim
