@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -99,14 +100,27 @@ std::vector<Vector2d> sub_route(const std::vector<Vector2d>& route, double s0, d
   return out;
 }
 
+// How far the mapping drive's LiDAR sees for the offroute set's visibility test [m]: the range
+// cut of the places (paper Sec. IV-B).
+constexpr double kRouteViewM = 40.0;
+constexpr double kViewHeightM = 1.8;  // the mapping vehicle's sensor above the ground
+
 class ScanSampler {
  public:
   ScanSampler(const World& world, const std::vector<Vector2d>& route, uint64_t seed)
-      : world_(world), route_(route), length_(polyline_length_m(route)), seed_(seed) {}
+      : world_(world), route_(route), length_(polyline_length_m(route)), seed_(seed) {
+    for (double s = 0.0; s < length_; s += 2.0) samples_.push_back(point_along(route, s, nullptr));
+  }
 
   // A free spot within `max_offset` of the route; `near_structure`: something within 3 m beyond
   // the clearance (the occlusion set stands next to buildings and stacks).
-  Vector2d spot(const ScanSetConfig& set, uint64_t key, bool near_structure) {
+  Vector2d spot(const ScanSetConfig& set, uint64_t key, bool near_structure, bool hidden = false) {
+    // A hidden spot: the least visible of the first kHiddenCandidates free ones, or the first
+    // at most hidden_max_route_visibility (an open site has few places the route cannot see).
+    constexpr int kHiddenCandidates = 200;
+    double least_visible = 2.0;
+    Vector2d least_visible_at = Vector2d::Zero();
+    int candidates = 0;
     for (uint64_t attempt = 0; attempt < 20000; ++attempt) {
       const uint64_t k = hash_key(seed_, key, attempt);
       Vector2d tangent;
@@ -124,9 +138,39 @@ class ScanSampler {
       // Off the route means off all of it, not only the stretch the offset was taken from.
       if (distance_to_route_m(p) < set.min_offset_from_route_m) continue;
       if (near_structure && world_.is_free(p.x(), p.y(), set.clearance_m + 3.0)) continue;
-      return p;
+      if (!hidden) return p;
+      const double visibility = route_visibility(p);
+      if (visibility <= set.hidden_max_route_visibility) return p;
+      if (visibility < least_visible) {
+        least_visible = visibility;
+        least_visible_at = p;
+      }
+      if (++candidates == kHiddenCandidates) return least_visible_at;
     }
+    if (candidates > 0) return least_visible_at;
     throw std::runtime_error("no free scan position found near the route (world too crowded?)");
+  }
+
+  // The share of the route samples within kRouteViewM of p from which a line of sight at sensor
+  // height reaches p's sensor unblocked by anything opaque (1 when none is that close).
+  [[nodiscard]] double route_visibility(const Vector2d& p) const {
+    const Eigen::Vector3d target(p.x(), p.y(), world_.ground_height_m(p.x(), p.y()) + kViewHeightM);
+    std::array<SurfaceHit, 8> hits;
+    int near = 0, seen = 0;
+    for (const Vector2d& s : samples_) {
+      if ((s - p).norm() > kRouteViewM) continue;
+      ++near;
+      Ray ray;
+      ray.origin = {s.x(), s.y(), world_.ground_height_m(s.x(), s.y()) + kViewHeightM};
+      const Eigen::Vector3d to = target - ray.origin;
+      ray.direction = to.normalized();
+      ray.max_range_m = std::max(0.0, to.norm() - 0.5);
+      const std::size_t n = world_.cast(ray, 0, hits);
+      bool blocked = false;
+      for (std::size_t i = 0; i < n; ++i) blocked = blocked || !hits[i].partial;
+      seen += blocked ? 0 : 1;
+    }
+    return near == 0 ? 1.0 : static_cast<double>(seen) / near;
   }
 
   // The distance from p to the nearest point of the route [m].
@@ -146,6 +190,7 @@ class ScanSampler {
   const std::vector<Vector2d>& route_;
   double length_;
   uint64_t seed_;
+  std::vector<Vector2d> samples_;  // the route every 2 m
 };
 
 std::vector<Occluder> place_occluders(const World& world, const Vector2d& at,
@@ -254,6 +299,10 @@ void write_scenario_yaml(const std::filesystem::path& path, const ScenarioConfig
       << s.max_offset_from_route_m;
     if (s.min_offset_from_route_m > 0.0) {
       e << YAML::Key << "min_offset_from_route_m" << YAML::Value << s.min_offset_from_route_m;
+    }
+    if (s.hidden_max_route_visibility < 1.0) {
+      e << YAML::Key << "hidden_max_route_visibility" << YAML::Value
+        << s.hidden_max_route_visibility;
     }
     e << YAML::Key << "clearance_m" << YAML::Value << s.clearance_m << YAML::EndMap;
   };
@@ -376,7 +425,8 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
       // position: without it every seed repeated the same headings and layouts.
       const uint64_t key = hash_key(c.seed, tag, static_cast<uint64_t>(i));
       const bool occluded = std::string(name) == "occlusion";
-      const Vector2d p = sampler.spot(set, key, occluded);
+      const bool hidden = set.hidden_max_route_visibility < 1.0 && i % 2 == 1;
+      const Vector2d p = sampler.spot(set, key, occluded, hidden);
       s.yaw_rad = uniform(hash_key(key, 0xA0), -kPi, kPi);
       if (std::string(name) == "pole") {
         s.T_world_base = level_pose(world, p.x(), p.y(), s.yaw_rad);
@@ -496,15 +546,16 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
                       SimLidar(c.recording.lidar, c.epoch_ns, 0).intensity().true_lut());
   {
     std::ofstream csv(out / "truth" / "scans.csv");
-    csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,occluders\n";
+    csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders\n";
     for (const Scan& s : scans) {
       const Eigen::Vector3d t = s.T_world_base.translation();
       char line[200];
       std::snprintf(
-          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%zu\n", s.set.c_str(), s.index,
-          t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
+          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu\n", s.set.c_str(),
+          s.index, t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
           s.set == "pole" ? s.sensor_height_m : c.recording.mount.base_mount_translation_m.z(),
-          sampler.distance_to_route_m(t.head<2>()), s.occluders.size());
+          sampler.distance_to_route_m(t.head<2>()), sampler.route_visibility(t.head<2>()),
+          s.occluders.size());
       csv << line;
     }
   }

@@ -29,6 +29,11 @@ struct ScanSetConfig {
   // > 0: and at least this far from every part of the route (the offroute set).
   double min_offset_from_route_m = 0.0;
   double clearance_m = 3.0;  // free ground around the sensor (vehicle footprint)
+  // < 1: every other scan (the odd ones) stands where at most this share of the route within
+  // 40 m sees its sensor (a line of sight at mount height): behind sheds, containers and
+  // vehicles, in parts of the site the mapping drive saw partly; where the site has no such
+  // spot, the least visible of 200 free ones (truth/scans.csv has each scan's visibility).
+  double hidden_max_route_visibility = 1.0;
 };
 
 struct ScenarioConfig {
@@ -40,10 +45,14 @@ struct ScenarioConfig {
   double calibration_drive_s = 120.0;
   double scan_duration_s = 4.6;  // two mount rotations at 0.5 rev/s plus 0.3 s either side
   ScanSetConfig train, gator, pole, occlusion;
-  // Vehicle scans 8-15 m from the mapping route, any heading: the parts of the site the mapping
-  // drive saw only partly (a real vehicle stops off the mapped route). Made only with scans > 0.
-  ScanSetConfig offroute{
-      .scans = 0, .max_offset_from_route_m = 15.0, .min_offset_from_route_m = 8.0};
+  // Vehicle scans 8-15 m from the mapping route, any heading, every other one hidden from most of
+  // the route: the parts of the site the mapping drive saw only partly (a real vehicle stops off
+  // the mapped route). Made only with scans > 0.
+  ScanSetConfig offroute{.scans = 0,
+                         .max_offset_from_route_m = 15.0,
+                         .min_offset_from_route_m = 8.0,
+                         .clearance_m = 3.0,
+                         .hidden_max_route_visibility = 0.25};
   double pole_height_min_m = 0.8;
   double pole_height_max_m = 2.5;
   int occluders_min = 1, occluders_max = 3;      // people / crates placed 1.2-3.5 m from the sensor

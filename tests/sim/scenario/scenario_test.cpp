@@ -249,7 +249,8 @@ namespace {
 TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   const auto root = test::temp_dir();
   ScenarioConfig c = minimal(9, 2);
-  c.route.max_length_m = 20.0;
+  c.world = scenario_preset(ScenarioSize::kSmall, 9).world;  // enough structures to hide behind
+  c.route.max_length_m = 60.0;
   (void)generate_scenario(c, root / "without");
   EXPECT_FALSE(std::filesystem::exists(root / "without/test/offroute"));
   c.offroute.scans = 3;
@@ -283,23 +284,32 @@ TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   std::ifstream csv(root / "with/truth/scans.csv");
   std::string line;
   std::getline(csv, line);
-  EXPECT_EQ(line, "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,occluders");
+  EXPECT_EQ(line,
+            "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders");
   int offroute = 0;
+  std::vector<double> hidden, open;  // the route visibility of the odd and the even scans
   while (std::getline(csv, line)) {
     std::replace(line.begin(), line.end(), ',', ' ');
     std::istringstream f(line);
     std::string set;
-    double scan, x, y, z, yaw, height, distance;
-    f >> set >> scan >> x >> y >> z >> yaw >> height >> distance;
+    double scan, x, y, z, yaw, height, distance, visibility;
+    f >> set >> scan >> x >> y >> z >> yaw >> height >> distance >> visibility;
+    EXPECT_GE(visibility, 0.0);
+    EXPECT_LE(visibility, 1.0);
     if (set == "offroute") {
       ++offroute;
       EXPECT_GE(distance, 8.0);
       EXPECT_LE(distance, 15.0);
+      (static_cast<int>(scan) % 2 == 1 ? hidden : open).push_back(visibility);
     } else {
       EXPECT_LE(distance, 10.0) << set;  // the other sets stand within 10 m of the route
     }
   }
   EXPECT_EQ(offroute, 3);
+  // The odd scan is the least visible of many candidates: less visible than the open ones.
+  ASSERT_EQ(hidden.size(), 1u);
+  ASSERT_EQ(open.size(), 2u);
+  EXPECT_LT(hidden[0], std::min(open[0], open[1]));
 }
 
 }  // namespace
