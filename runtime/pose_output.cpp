@@ -5,88 +5,108 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 namespace ishot::runtime {
 namespace {
 
-// snprintf that keeps `at` within the buffer.
-template <typename... Args>
-void append(char* out, std::size_t size, std::size_t& at, const char* format, Args... args) {
-  if (at + 1 >= size) return;
-  const int n = std::snprintf(out + at, size - at, format, args...);
-  if (n > 0) at = std::min(size - 1, at + static_cast<std::size_t>(n));
-}
-
-void append_percentiles(char* out, std::size_t size, std::size_t& at, const char* name,
-                        const PipelineStats::Percentiles& p, bool last) {
-  append(out, size, at,
-         "\"%s\": {\"n\": %llu, \"p50\": %.3f, \"p95\": %.3f, \"p99\": %.3f, \"max\": %.3f}%s",
-         name, static_cast<unsigned long long>(p.count), p.p50, p.p95, p.p99, p.max,
-         last ? "" : ", ");
-}
+using Json = nlohmann::ordered_json;  // keys in the order written
 
 double seconds(int64_t ns) { return static_cast<double>(ns) * 1e-9; }
+
+// Times to three decimals (ms to the microsecond, s to the millisecond), as measured; the pose
+// and the localizer's measures stay exact.
+double thousandths(double v) { return std::round(v * 1e3) / 1e3; }
+
+Json percentiles_json(const PipelineStats::Percentiles& p) {
+  return {{"n", p.count},
+          {"p50", thousandths(p.p50)},
+          {"p95", thousandths(p.p95)},
+          {"p99", thousandths(p.p99)},
+          {"max", thousandths(p.max)}};
+}
+
+// `j` as one line into out (truncated at its size, always terminated); its length.
+std::size_t write_line(const Json& j, char* out, std::size_t size) {
+  const std::string text = j.dump();
+  const std::size_t n = std::min(text.size(), size - 1);
+  std::memcpy(out, text.data(), n);
+  out[n] = '\0';
+  return n;
+}
 
 }  // namespace
 
 std::size_t format_pose_json(const PoseRecord& r, char* out, std::size_t size) noexcept {
-  const localizer::LocalizeResult& l = r.result;
-  const Eigen::Vector3d t = l.T_map_base.translation();
-  const Eigen::Quaterniond q(l.T_map_base.linear());
-  std::size_t at = 0;
+  if (size == 0) return 0;
   out[0] = '\0';
-  append(
-      out, size, at,
-      "{\"scan\": %llu, \"t_start\": %.9f, \"t_end\": %.9f, \"success\": %s, \"status\": \"%s\", "
-      "\"pose\": [%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g], \"place_id\": %u, "
-      "\"probability\": %.17g, \"icp_residual\": %.17g, \"latency_ms\": %.3f, ",
-      static_cast<unsigned long long>(r.scan), seconds(r.scan_start_ns), seconds(r.scan_end_ns),
-      l.success ? "true" : "false", localizer::to_string(l.status), t.x(), t.y(), t.z(), q.x(),
-      q.y(), q.z(), q.w(), l.place_id, l.probability, l.icp_residual_m2, r.latency_ms);
-  const auto& m = l.time_ms;
-  append(out, size, at,
-         "\"points\": %llu, \"lost_packets\": %llu, \"issues\": %u, \"candidates_tried\": %d, "
-         "\"time_ms\": {\"prepare\": %.3f, \"describe\": %.3f, \"match\": %.3f, \"vote\": %.3f, "
-         "\"verify\": %.3f, \"icp\": %.3f, \"total\": %.3f}}",
-         static_cast<unsigned long long>(r.scan_points),
-         static_cast<unsigned long long>(r.lost_packets), r.issues, l.candidates_tried, m.prepare,
-         m.describe, m.match, m.vote, m.verify, m.icp, m.total);
-  return at;
+  try {
+    const localizer::LocalizeResult& l = r.result;
+    const Eigen::Vector3d t = l.T_map_base.translation();
+    const Eigen::Quaterniond q(l.T_map_base.linear());
+    const auto& m = l.time_ms;
+    Json j;
+    j["scan"] = r.scan;
+    j["t_start"] = seconds(r.scan_start_ns);
+    j["t_end"] = seconds(r.scan_end_ns);
+    j["success"] = l.success;
+    j["status"] = localizer::to_string(l.status);
+    j["pose"] = {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
+    j["place_id"] = l.place_id;
+    j["probability"] = l.probability;
+    j["icp_residual"] = l.icp_residual_m2;
+    j["latency_ms"] = thousandths(r.latency_ms);
+    j["points"] = r.scan_points;
+    j["lost_packets"] = r.lost_packets;
+    j["issues"] = r.issues;
+    j["candidates_tried"] = l.candidates_tried;
+    j["time_ms"] = {{"prepare", thousandths(m.prepare)}, {"describe", thousandths(m.describe)},
+                    {"match", thousandths(m.match)},     {"vote", thousandths(m.vote)},
+                    {"verify", thousandths(m.verify)},   {"icp", thousandths(m.icp)},
+                    {"total", thousandths(m.total)}};
+    return write_line(j, out, size);
+  } catch (...) {  // out of memory: no line rather than a broken one
+    return 0;
+  }
 }
 
 std::size_t format_health_json(const PipelineStats& s, double uptime_s, bool final_line, char* out,
                                std::size_t size) noexcept {
-  std::size_t at = 0;
+  if (size == 0) return 0;
   out[0] = '\0';
-  const auto u = [](uint64_t v) { return static_cast<unsigned long long>(v); };
-  append(out, size, at,
-         "{\"health\": \"%s\", \"uptime_s\": %.3f, \"packets\": {\"datagrams\": %llu, \"lidar\": "
-         "%llu, \"encoder\": %llu, \"other\": %llu, \"malformed\": %llu, \"reordered\": %llu, "
-         "\"duplicates\": %llu, \"lost\": %llu, \"clock_jumps\": %llu, \"dropped\": %llu}, "
-         "\"encoder_stream\": {\"gaps\": %llu, \"missing\": %llu}, ",
-         final_line ? "exit" : "running", uptime_s, u(s.datagrams), u(s.lidar_packets),
-         u(s.encoder_samples), u(s.other), u(s.malformed), u(s.reordered), u(s.duplicates),
-         u(s.lost_packets), u(s.clock_jumps), u(s.rx_dropped), u(s.encoder_gaps),
-         u(s.encoder_missing));
-  append(out, size, at,
-         "\"scans\": {\"complete\": %llu, \"broken\": %llu, \"incomplete\": %llu, \"overflow\": "
-         "%llu, \"superseded\": %llu, \"dropped_at_stop\": %llu}, \"localized\": %llu, "
-         "\"not_localized\": %llu, \"budget_exhausted\": %llu, \"results_dropped\": %llu, "
-         "\"first_localize_ms\": %.3f, \"latency_ms\": {",
-         u(s.scans_complete), u(s.scans_broken), u(s.scans_incomplete), u(s.scans_overflow),
-         u(s.scans_superseded), u(s.scans_dropped_stop), u(s.localized), u(s.not_localized),
-         u(s.budget_exhausted), u(s.results_dropped), s.first_localize_ms);
-  append_percentiles(out, size, at, "receive", s.receive, false);
-  append_percentiles(out, size, at, "assemble", s.assemble, false);
-  append_percentiles(out, size, at, "localize", s.localize, false);
-  append_percentiles(out, size, at, "scan_to_pose", s.scan_to_pose, true);
-  append(out, size, at, "}}");
-  return at;
+  try {
+    Json j;
+    j["health"] = final_line ? "exit" : "running";
+    j["uptime_s"] = thousandths(uptime_s);
+    j["packets"] = {{"datagrams", s.datagrams},     {"lidar", s.lidar_packets},
+                    {"encoder", s.encoder_samples}, {"other", s.other},
+                    {"malformed", s.malformed},     {"reordered", s.reordered},
+                    {"duplicates", s.duplicates},   {"lost", s.lost_packets},
+                    {"clock_jumps", s.clock_jumps}, {"dropped", s.rx_dropped}};
+    j["encoder_stream"] = {{"gaps", s.encoder_gaps}, {"missing", s.encoder_missing}};
+    j["scans"] = {{"complete", s.scans_complete},     {"broken", s.scans_broken},
+                  {"incomplete", s.scans_incomplete}, {"overflow", s.scans_overflow},
+                  {"superseded", s.scans_superseded}, {"dropped_at_stop", s.scans_dropped_stop}};
+    j["localized"] = s.localized;
+    j["not_localized"] = s.not_localized;
+    j["budget_exhausted"] = s.budget_exhausted;
+    j["results_dropped"] = s.results_dropped;
+    j["first_localize_ms"] = thousandths(s.first_localize_ms);
+    j["latency_ms"] = {{"receive", percentiles_json(s.receive)},
+                       {"assemble", percentiles_json(s.assemble)},
+                       {"localize", percentiles_json(s.localize)},
+                       {"scan_to_pose", percentiles_json(s.scan_to_pose)}};
+    return write_line(j, out, size);
+  } catch (...) {
+    return 0;
+  }
 }
 
 PoseOutputs::PoseOutputs(const config::Outputs& config) : config_(config) {

@@ -2,8 +2,9 @@
 // Where the runtime's poses go (config::Outputs): a JSON line on stdout, a CSV or TUM file and a
 // UDP datagram, each with time, pose (map frame: x y z [m], quaternion qx qy qz qw), place,
 // probability and latency; and the health line (JSON on stderr). Runs on the supervisor thread,
-// never in a stage. Formats into fixed buffers (by hand, not with nlohmann-json as the offline
-// reports are: a line per scan must not allocate); a failed write is counted, not fatal.
+// never in a stage: the lines are made with nlohmann-json (a few allocations per line, once per
+// scan and once per health period) and copied into fixed buffers; a failed write is counted,
+// not fatal.
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -13,8 +14,9 @@
 
 namespace ishot::runtime {
 
-// `pose` of a record as JSON (numbers with 17 significant digits: replays compare bit for bit).
-// Returns the length written into `out` (truncated at its size, always terminated).
+// A record as one line of compact JSON (numbers that read back to the same double: replays
+// compare bit for bit). Returns the length written into `out` (truncated at its size, always
+// terminated; 0 when memory ran out).
 std::size_t format_pose_json(const PoseRecord& r, char* out, std::size_t size) noexcept;
 std::size_t format_health_json(const PipelineStats& s, double uptime_s, bool final_line, char* out,
                                std::size_t size) noexcept;

@@ -30,22 +30,15 @@ namespace fs = std::filesystem;
 using ishot::test::CommandResult;
 using ishot::test::run_ishot;
 
-// The text of "key": <value> up to the next ", \"" or "}" (flat JSON, enough here).
-std::string json_field(const std::string& json, const std::string& key) {
-  const std::size_t at = json.find("\"" + key + "\": ");
-  if (at == std::string::npos) return "";
-  const std::size_t from = at + key.size() + 4;
-  std::size_t end = json[from] == '[' ? json.find(']', from) + 1 : json.find_first_of(",}", from);
-  return json.substr(from, end - from);
+// The pose [x y z qx qy qz qw] of a pose line.
+std::vector<double> pose_of(const std::string& line) {
+  return nlohmann::json::parse(line)["pose"].get<std::vector<double>>();
 }
 
-std::vector<double> numbers(const std::string& array) {
-  std::vector<double> out;
-  std::stringstream in(array.substr(1, array.size() - 2));
-  std::string item;
-  while (std::getline(in, item, ',')) out.push_back(std::strtod(item.c_str(), nullptr));
-  return out;
-}
+// The lines of the runtime's pose output and its health lines (compact JSON, one per line).
+constexpr const char* kPoseLine = "{\"scan\":";
+constexpr const char* kExitLine = "{\"health\":\"exit\"";
+constexpr const char* kRunningLine = "{\"health\":\"running\"";
 
 std::vector<std::string> lines_with(const std::string& text, const std::string& needle) {
   std::vector<std::string> out;
@@ -115,7 +108,7 @@ TEST_F(RuntimeCli, FastReplayLocalizesBitForBitAsLocalize) {
     ASSERT_EQ(offline.exit_code, 0) << offline.out;
     const CommandResult replay = run_ishot("replay " + args + scan(s).string() + " --fast");
     ASSERT_EQ(replay.exit_code, 0) << replay.out;
-    const std::vector<std::string> poses = lines_with(replay.out, "\"scan\": ");
+    const std::vector<std::string> poses = lines_with(replay.out, kPoseLine);
     // One complete scan (the recording's 2.3 turns hold two and a bit); the rest is counted.
     ASSERT_EQ(poses.size(), 1u) << replay.out;
     // Parsed, both print numbers that read back to the same double: bit for bit.
@@ -124,12 +117,15 @@ TEST_F(RuntimeCli, FastReplayLocalizesBitForBitAsLocalize) {
     for (const char* key : {"success", "pose", "place_id", "probability", "icp_residual"}) {
       EXPECT_EQ(live[key], ref[key]) << key;
     }
-    const std::vector<std::string> exit = lines_with(replay.out, "\"health\": \"exit\"");
+    const std::vector<std::string> exit = lines_with(replay.out, kExitLine);
     ASSERT_EQ(exit.size(), 1u) << replay.out;
-    EXPECT_NE(exit[0].find("\"complete\": 1, \"broken\": 0, \"incomplete\": 1"), std::string::npos)
-        << exit[0];
-    EXPECT_NE(exit[0].find("\"lost\": 0, \"clock_jumps\": 0, \"dropped\": 0"), std::string::npos)
-        << exit[0];
+    const nlohmann::json health = nlohmann::json::parse(exit[0]);
+    EXPECT_EQ(health["scans"]["complete"], 1) << exit[0];
+    EXPECT_EQ(health["scans"]["broken"], 0) << exit[0];
+    EXPECT_EQ(health["scans"]["incomplete"], 1) << exit[0];
+    EXPECT_EQ(health["packets"]["lost"], 0) << exit[0];
+    EXPECT_EQ(health["packets"]["clock_jumps"], 0) << exit[0];
+    EXPECT_EQ(health["packets"]["dropped"], 0) << exit[0];
   }
 }
 
@@ -144,11 +140,11 @@ TEST_F(RuntimeCli, ReplayWritesTheTumPoseFile) {
   std::vector<double> v;
   for (double x; in >> x;) v.push_back(x);
   ASSERT_EQ(v.size(), 8u) << text;  // t x y z qx qy qz qw, one localized scan
-  const std::vector<double> pose = numbers(json_field(lines_with(r.out, "\"scan\": ")[0], "pose"));
+  const std::vector<double> pose = pose_of(lines_with(r.out, kPoseLine)[0]);
   ASSERT_EQ(pose.size(), 7u);
   for (std::size_t i = 0; i < 7; ++i)
     EXPECT_NEAR(v[i + 1], pose[i], 1e-6 * (1 + std::abs(pose[i])));
-  EXPECT_EQ(lines_with(r.out, "\"health\": \"running\"").size(), 0u) << "--no-health";
+  EXPECT_EQ(lines_with(r.out, kRunningLine).size(), 0u) << "--no-health";
 }
 
 TEST_F(RuntimeCli, ReplaySendsThePoseDatagramAndWritesTheCsv) {
@@ -167,7 +163,7 @@ TEST_F(RuntimeCli, ReplaySendsThePoseDatagramAndWritesTheCsv) {
   const CommandResult r = run_ishot("replay " + scan(kScans[2]).string() + " --config " +
                                     (dir / "vehicle.yaml").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  const std::vector<std::string> poses = lines_with(r.out, "\"scan\": ");
+  const std::vector<std::string> poses = lines_with(r.out, kPoseLine);
   ASSERT_EQ(poses.size(), 1u) << r.out;
   const auto datagram = receiver.receive(2 * 1'000'000'000LL);
   ASSERT_TRUE(datagram.has_value()) << "no pose datagram";
@@ -184,7 +180,7 @@ TEST_F(RuntimeCli, ReplaySendsThePoseDatagramAndWritesTheCsv) {
     cells.push_back(std::strtod(f.c_str(), nullptr));
   ASSERT_EQ(cells.size(), 13u) << row;
   EXPECT_EQ(cells[2], 1.0);
-  const std::vector<double> pose = numbers(json_field(poses[0], "pose"));
+  const std::vector<double> pose = pose_of(poses[0]);
   for (std::size_t i = 0; i < 7; ++i) {
     EXPECT_NEAR(cells[3 + i], pose[i], 1e-6 * (1 + std::abs(pose[i])));
   }
@@ -219,7 +215,7 @@ TEST_F(RuntimeCli, BadInputExitsTwoWithAMessage) {
   r = run_ishot("replay " + map + " " + (dir / "cut.pcap").string());
   EXPECT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("cut short"), std::string::npos) << r.out;
-  EXPECT_EQ(lines_with(r.out, "\"scan\": ").size(), 0u) << r.out;
+  EXPECT_EQ(lines_with(r.out, kPoseLine).size(), 0u) << r.out;
 }
 
 // Starts `ishot <args>` with stdout and stderr into files; returns its pid.
@@ -266,8 +262,7 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
   // Both scans' localizations, then the stop. Not a fixed wait: under ThreadSanitizer the first
   // scan's live localization once took 8.2 s, and a stop while it runs drops the queued second
   // scan (dropped_at_stop): a 1.5 s wait failed that way in CI.
-  for (int i = 0; i < 1200 && lines_with(read_text(dir / "run.out"), "\"scan\": ").size() < 2;
-       ++i) {
+  for (int i = 0; i < 1200 && lines_with(read_text(dir / "run.out"), kPoseLine).size() < 2; ++i) {
     usleep(100'000);  // up to 120 s
   }
   ASSERT_EQ(::kill(run, SIGINT), 0);
@@ -277,7 +272,7 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
   ASSERT_TRUE(WIFEXITED(status)) << err;
   EXPECT_EQ(WEXITSTATUS(status), 0) << err;
 
-  const std::vector<std::string> poses = lines_with(out, "\"scan\": ");
+  const std::vector<std::string> poses = lines_with(out, kPoseLine);
   ASSERT_EQ(poses.size(), 2u) << out << err;
   for (std::size_t k = 0; k < 2; ++k) {
     SCOPED_TRACE(kScans[k].set);
@@ -285,9 +280,9 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
         run_ishot("localize " + map_.map_args() + " --mount " + mount(kScans[0]).string() + " " +
                   scan(kScans[k]).string() + " --json");
     ASSERT_EQ(offline.exit_code, 0) << offline.out;
-    EXPECT_EQ(json_field(poses[k], "success"), "true");
+    EXPECT_EQ(nlohmann::json::parse(poses[k])["success"], true);
     // Not the place id: places overlap, and a neighbour of the offline one may win the vote.
-    const std::vector<double> live = numbers(json_field(poses[k], "pose"));
+    const std::vector<double> live = pose_of(poses[k]);
     const std::vector<double> ref =
         nlohmann::json::parse(offline.out)["pose"].get<std::vector<double>>();
     ASSERT_EQ(live.size(), 7u);
@@ -309,15 +304,17 @@ TEST_F(RuntimeCli, LiveRunOnLoopbackMatchesTheOfflinePoses) {
     EXPECT_LT(distance_m(live, ref), 0.15);
     EXPECT_LT(angle_deg(live, ref), 1.0);
   }
-  const std::vector<std::string> exit = lines_with(err, "\"health\": \"exit\"");
+  const std::vector<std::string> exit = lines_with(err, kExitLine);
   ASSERT_EQ(exit.size(), 1u) << err;
   // Nothing lost on the way (the pause between the recordings is a clock jump, not loss).
-  EXPECT_NE(exit[0].find("\"malformed\": 0, \"reordered\": 0, \"duplicates\": 0, \"lost\": 0, "
-                         "\"clock_jumps\": 1, \"dropped\": 0"),
-            std::string::npos)
-      << exit[0];
-  EXPECT_NE(exit[0].find("\"complete\": 2, \"broken\": 1"), std::string::npos) << exit[0];
-  EXPECT_NE(exit[0].find("\"superseded\": 0"), std::string::npos) << exit[0];
+  const nlohmann::json health = nlohmann::json::parse(exit[0]);
+  for (const char* counter : {"malformed", "reordered", "duplicates", "lost", "dropped"}) {
+    EXPECT_EQ(health["packets"][counter], 0) << counter << ": " << exit[0];
+  }
+  EXPECT_EQ(health["packets"]["clock_jumps"], 1) << exit[0];
+  EXPECT_EQ(health["scans"]["complete"], 2) << exit[0];
+  EXPECT_EQ(health["scans"]["broken"], 1) << exit[0];
+  EXPECT_EQ(health["scans"]["superseded"], 0) << exit[0];
   EXPECT_NE(err.find("signal 2: stopping"), std::string::npos) << err;
 }
 
