@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <fstream>
-#include <sstream>
 
 #include "config/yaml_util.hpp"
 
@@ -81,11 +80,7 @@ IntensityLut parse_intensity_lut(const std::string& text, const std::string& sou
 }
 
 IntensityLut read_intensity_lut(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw IntensityLutError(path.string() + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_intensity_lut(ss.str(), path.string());
+  return parse_intensity_lut(yaml_util::read_text<IntensityLutError>(path), path.string());
 }
 
 }  // namespace ishot::config

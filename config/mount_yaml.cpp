@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <fstream>
 #include <numbers>
-#include <sstream>
 #include <vector>
 
 #include "config/yaml_util.hpp"
@@ -119,11 +118,7 @@ MountModel parse_mount_yaml(const std::string& text, const std::string& source) 
 }
 
 MountModel read_mount_yaml(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw E(path.string() + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_mount_yaml(ss.str(), path.string());
+  return parse_mount_yaml(yaml_util::read_text<E>(path), path.string());
 }
 
 }  // namespace ishot::config

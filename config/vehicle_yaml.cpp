@@ -3,10 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <concepts>
-#include <fstream>
 #include <limits>
 #include <optional>
-#include <sstream>
 #include <utility>
 
 #include "config/yaml_util.hpp"
@@ -241,11 +239,7 @@ VehicleConfig parse_vehicle_yaml(const std::string& text, const std::string& sou
 }
 
 VehicleConfig read_vehicle_yaml(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw E(path.string() + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  VehicleConfig c = parse_unvalidated(ss.str(), path.string());
+  VehicleConfig c = parse_unvalidated(yu::read_text<E>(path), path.string());
   // Absolute, so that the runtime may change its working directory later.
   const std::filesystem::path folder = std::filesystem::absolute(path).parent_path();
   for (std::string* p : {&c.map.db, &c.map.model, &c.map.intensity, &c.map.mount,

@@ -113,11 +113,7 @@ VotingModel parse_voting_model_yaml(const std::string& text, const std::string& 
 }
 
 VotingModel read_voting_model_yaml(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw E(path.string() + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_voting_model_yaml(ss.str(), path.string());
+  return parse_voting_model_yaml(yaml_util::read_text<E>(path), path.string());
 }
 
 }  // namespace ishot::config

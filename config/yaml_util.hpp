@@ -3,7 +3,10 @@
 // failure throws E with "<source>: <key>: <what>", so a user can find and fix the line.
 #include <yaml-cpp/yaml.h>
 
+#include <filesystem>
+#include <fstream>
 #include <initializer_list>
+#include <sstream>
 #include <string>
 #include <string_view>
 
@@ -40,6 +43,16 @@ T scalar(const YAML::Node& map, const std::string& key, const std::string& where
   } catch (const YAML::Exception&) {
     throw E(where + "." + key + ": not a valid value: '" + (n.IsScalar() ? n.Scalar() : "?") + "'");
   }
+}
+
+// The whole file as text; a file that cannot be opened throws E("<path>: cannot open the file").
+template <typename E>
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw E(path.string() + ": cannot open the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace ishot::config::yaml_util

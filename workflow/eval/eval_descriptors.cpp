@@ -324,7 +324,8 @@ DescriptorEvalResults run_descriptor_eval(const DescriptorEvalConfig& c) {
   DescriptorEvalResults results;
   for (const QuerySet& set : sets) results.sets.push_back(set.name);
   results.places = map.places.size();
-  results.settings_json = settings_json(c, features).dump();
+  results.config = c;
+  results.features = features;
   for (DescriptorRun& r : runs) {
     if (r.result.name.kind == DescriptorKind::kShot) results.shot = results.descriptors.size();
     for (DescriptorSetResult& set : r.result.sets) {
@@ -386,7 +387,7 @@ std::string descriptor_results_json(const DescriptorEvalResults& results, bool f
   }
   if (full) {
     j["places"] = results.places;
-    const Json settings = Json::parse(results.settings_json);
+    const Json settings = settings_json(results.config, results.features);
     for (const auto& [key, value] : settings.items()) j[key] = value;
   }
   return j.dump() + "\n";

@@ -62,7 +62,10 @@ struct DescriptorEvalResults {
   std::vector<std::string> sets;
   std::size_t places = 0;
   std::size_t shot = SIZE_MAX;  // the index of SHOT, the reference of rel_auc_vs_shot
-  std::string settings_json;    // {"tp_radius_m", "settings": {...}}: the knobs, for results.json
+  // What was run, for results.json's tp_radius_m and settings: the config, and the feature
+  // settings as used (the intensity scale resolved for the map).
+  DescriptorEvalConfig config;
+  localizer::FeatureConfig features;
 };
 
 // Describes the map and the queries; progress and a summary on stderr.

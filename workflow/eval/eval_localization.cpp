@@ -51,8 +51,9 @@ std::vector<std::string> checked_pipelines(const std::vector<std::string>& asked
   for (const std::string& p : asked) {
     if (std::find_if(std::begin(kEvalPipelines), std::end(kEvalPipelines),
                      [&](const char* k) { return p == k; }) == std::end(kEvalPipelines)) {
-      throw InputError("--pipelines: unknown pipeline \"" + p +
-                       "\" (ishot-voting, shot-global, gestalt-voting, delight)");
+      std::string known;
+      for (const char* k : kEvalPipelines) known += (known.empty() ? "" : ", ") + std::string(k);
+      throw InputError("--pipelines: unknown pipeline \"" + p + "\" (" + known + ")");
     }
     if (std::find(pipelines.begin(), pipelines.end(), p) != pipelines.end()) {
       throw InputError("--pipelines: " + p + " given twice");
