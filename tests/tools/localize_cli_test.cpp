@@ -1,7 +1,8 @@
 // The localization commands end to end as a user runs them, on the tiny simulated scenario:
 // simulate -> calibrate-intensity -> build-map (ISHOT-C) -> fit-model -> localize one gator scan
-// (--json: success near the ground truth) -> eval-localization (--json schema, scans.csv and the
-// profile.png header). Bad input exits with code 2 and a message naming the problem.
+// (--json: success near the ground truth) -> eval-localization (--json schema, the measured
+// success of every pipeline, scans.csv and the profile.png header). Bad input exits with code 2 and
+// a message naming the problem.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -97,19 +98,19 @@ TEST_F(LocalizeCli, BuildMapFitModelAndLocalizeAGatorScanNearTheGroundTruth) {
   EXPECT_NE(text.str().find("ishot-voting-model"), std::string::npos) << text.str();
 
   // The tiny gator scan has few ISS-BR keypoints; with the localizer's grouping tolerance it
-  // localizes (1.5 cm, measured), with a tighter one it reported "not verified" (exit code 1).
-  // Either way the JSON is complete; a success must be near the truth.
+  // localizes (measured 1.5 cm from the truth on seed 3; with a tighter tolerance it was "not
+  // verified", exit code 1). So this asserts success and a pose within 0.1 m.
   const fs::path gator = *dir_ / "tiny/test/gator";
   const CommandResult r =
       run_ishot("localize " + common() + " --json " + (gator / "scan_000.pcap").string());
   std::printf("%s", r.out.c_str());
-  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.out << *log_;
+  ASSERT_EQ(r.exit_code, 0) << r.out << *log_;
   const nlohmann::json j = nlohmann::json::parse(r.out);
-  const bool success = j["success"].get<bool>();
-  EXPECT_EQ(success, r.exit_code == 0) << r.out;
+  EXPECT_TRUE(j["success"].get<bool>()) << r.out;
+  EXPECT_EQ(j["status"], "localized") << r.out;
   const std::vector<double> pose = j["pose"].get<std::vector<double>>();
   ASSERT_EQ(pose.size(), 7u) << r.out;
-  // Ground truth of the gator scan.
+  // Ground truth of the gator scan: scan, x, y, z, then the quaternion.
   std::ifstream gt(gator / "ground_truth.csv");
   std::string header, row;
   std::getline(gt, header);
@@ -118,10 +119,8 @@ TEST_F(LocalizeCli, BuildMapFitModelAndLocalizeAGatorScanNearTheGroundTruth) {
   std::replace(row.begin(), row.end(), ',', ' ');
   std::istringstream f(row);
   for (double& x : v) f >> x;
-  const double error_m = std::hypot(pose[0] - v[1], pose[1] - v[2], pose[2] - v[3]);
-  if (success) {
-    EXPECT_LT(error_m, 0.5) << r.out;
-  }
+  ASSERT_TRUE(f) << row;
+  EXPECT_LT(std::hypot(pose[0] - v[1], pose[1] - v[2], pose[2] - v[3]), 0.1) << r.out;
   EXPECT_GE(j["probability"].get<double>(), 0.0);
   EXPECT_LE(j["probability"].get<double>(), 1.0);
   EXPECT_GT(j["keypoints"].get<int>(), 0);
@@ -157,10 +156,10 @@ TEST_F(LocalizeCli, EvalLocalizationJsonSchema) {
   }
   EXPECT_EQ(json["time_budget_ms"], 0.0);
   EXPECT_EQ(voting["overall"]["scans"], 3);
-  // Measured on tiny seed 3: all three localized (median 1.6 cm); before the localizer's looser
-  // grouping only pole was.
-  const double overall = voting["overall"]["success_rate"].get<double>();
-  EXPECT_GE(overall, 1.0 / 3.0 - 1e-9) << json;
+  // Measured on tiny seed 3: all three localized (median 1.3 cm), none at a wrong pose.
+  EXPECT_EQ(voting["overall"]["success_rate"].get<double>(), 1.0) << json;
+  EXPECT_EQ(voting["overall"]["wrong_poses"], 0) << json;
+  EXPECT_LT(voting["overall"]["median_translation_error_m"].get<double>(), 0.1) << json;
   EXPECT_TRUE(fs::exists(*dir_ / "results/scans.csv"));
   // The Fig. 8 profile: 900 px wide (BarChartConfig's default), 150 + 48 px per bar, four bars
   // (gator, pole, occlusion, overall).
@@ -201,12 +200,21 @@ TEST_F(LocalizeCli, EvalLocalizationRunsEveryPipelineOnTheSameScans) {
     std::vector<std::string> sets;
     for (const auto& [set, summary] : block.items()) sets.push_back(set);
     EXPECT_EQ(sets, (std::vector<std::string>{"gator", "occlusion", "overall"})) << name;
-    const double rate = block["overall"]["success_rate"].get<double>();
-    EXPECT_GE(rate, 0.0) << name;
-    EXPECT_LE(rate, 1.0) << name;
+    EXPECT_EQ(block["overall"]["scans"], 2) << name;
+    EXPECT_EQ(block["overall"]["wrong_poses"], 0) << name;  // no pipeline may accept a wrong pose
   }
   EXPECT_EQ(names,
             (std::vector<std::string>{"ishot-voting", "shot-global", "gestalt-voting", "delight"}));
+  // Measured on tiny seed 3: ISHOT voting, global SHOT and DELIGHT localize both scans within
+  // 3 cm. Gestalt voting localizes neither (its matches leave no place with a vote: "no
+  // candidate"); it may improve, but it must not pass ISHOT voting, as in the paper's Table III.
+  for (const char* name : {"ishot-voting", "shot-global", "delight"}) {
+    EXPECT_EQ(json["pipelines"][name]["overall"]["success_rate"].get<double>(), 1.0) << name;
+    EXPECT_LT(json["pipelines"][name]["overall"]["median_translation_error_m"].get<double>(), 0.1)
+        << name;
+  }
+  EXPECT_LE(json["pipelines"]["gestalt-voting"]["overall"]["success_rate"].get<double>(),
+            json["pipelines"]["ishot-voting"]["overall"]["success_rate"].get<double>());
   EXPECT_TRUE(fs::exists(out / "scans.csv"));
   for (const char* name : {"shot-global", "gestalt-voting", "delight"}) {
     EXPECT_TRUE(fs::exists(out / ("scans-" + std::string(name) + ".csv"))) << name;
