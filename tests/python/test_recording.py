@@ -25,14 +25,14 @@ def test_a_recorded_scan_gives_the_clis_pose_bits(tiny_map, localizer, ishot_cli
     cli = ishot_cli("localize", "--db", tiny_map / "map.ishotdb", "--model",
                     tiny_map / "model.yaml", "--intensity", tiny_map / "intensity.yaml",
                     "--time-budget-ms", "0", "--threads", "2", "--json", scan, check=False)
-    assert cli.returncode in (0, 1), cli.stderr
+    assert cli.returncode == 0, cli.stdout + cli.stderr  # both localize on seed 3 (measured)
     expected = json.loads(cli.stdout)
     result = localizer.localize(scan)  # the mount beside the scan, as the CLI finds it
     for key in ("success", "status", "pose", "place_id", "probability", "icp_residual"):
         assert result[key] == expected[key], key
-    if result["success"]:
-        truth = np.loadtxt(scan.parent / "ground_truth.csv", delimiter=",", skiprows=1, ndmin=2)
-        assert np.linalg.norm(result["T_map_base"][:3, 3] - truth[0, 1:4]) < 0.5
+    assert result["success"]
+    truth = np.loadtxt(scan.parent / "ground_truth.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert np.linalg.norm(result["T_map_base"][:3, 3] - truth[0, 1:4]) < 0.1  # measured 1-3 cm
 
 
 def test_an_ishot_c_map_refuses_points_without_the_lut(localizer, tiny_map):
