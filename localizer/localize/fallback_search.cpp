@@ -6,6 +6,7 @@
 
 #include "localizer/features/shot.hpp"
 #include "localizer/localize/fit_level.hpp"
+#include "localizer/localize/uniqueness.hpp"
 #include "platform/clock.hpp"
 
 namespace ishot::localizer {
@@ -92,6 +93,27 @@ void FallbackSearch::level_for_search(const PreparedCloud& scan) {
   if (R.isIdentity()) return;
   T_level_base_.linear() = R;
   to_frame(T_level_base_, scan.voxels, scan.normals, level_scan_, level_normals_);
+}
+
+bool FallbackSearch::has_rival(
+    std::size_t at, const std::vector<PlaceScore>& tried, const UniquenessConfig& u,
+    ScanBudget& budget, LocalizeResult& r,
+    const std::function<bool(const PlaceScore&, LocalizeResult&)>& fits) {
+  const Eigen::Vector3d accepted_at = r.T_map_base.translation();
+  int checked = 0;
+  for (std::size_t i = at + 1; i < tried.size() && checked < u.competitors; ++i) {
+    if (!may_rival(db_, tried[i].place, accepted_at, u)) continue;
+    if (budget.expired(r.budget_exhausted)) return true;  // unchecked: no pose
+    ++checked;
+    LocalizeResult trial = r;
+    trial.success = false;
+    const bool fit = fits(tried[i], trial);
+    r.candidates_tried = trial.candidates_tried;
+    r.time_ms = trial.time_ms;
+    r.refused = trial.refused;
+    if (fit && distinct_poses(r.T_map_base, trial.T_map_base, u)) return true;
+  }
+  return false;
 }
 
 // The correlative search of the scan's vertical structure around the place's centre, ICP from
@@ -182,18 +204,29 @@ void FallbackSearch::run(const PreparedCloud& scan, const LocalizerConfig& confi
     };
     for (const std::size_t end = round_end(dense_places, dense.first_dense);
          densed < end && !budget.expired(r.budget_exhausted); ++densed) {
-      if (verifier.verify_against(tried[densed], dense_shot_, dense_positions_,
-                                  /*from_place=*/true, fallback_gate(config), config, pool, r)) {
+      const auto dense_fits = [&](const PlaceScore& place, LocalizeResult& into) {
+        return verifier.verify_against(place, dense_shot_, dense_positions_, /*from_place=*/true,
+                                       fallback_gate(config), config, pool, into);
+      };
+      if (dense_fits(tried[densed], r)) {
         r.dense_fallback = true;
+        if (has_rival(densed, tried, config.uniqueness, budget, r, dense_fits)) {
+          refuse_as_ambiguous(r);
+        }
         return;
       }
     }
     for (const std::size_t end = round_end(searches, dense.first_searches);
          searched < end && !budget.expired(r.budget_exhausted); ++searched) {
-      if (search_place(tried[searched], scan, config, search_acceptance, verifier, budget, pool,
-                       r)) {
+      const auto search_fits = [&](const PlaceScore& place, LocalizeResult& into) {
+        return search_place(place, scan, config, search_acceptance, verifier, budget, pool, into);
+      };
+      if (search_fits(tried[searched], r)) {
         r.searched = true;
         r.dense_fallback = keypoint_poor;
+        if (has_rival(searched, tried, config.uniqueness, budget, r, search_fits)) {
+          refuse_as_ambiguous(r);
+        }
         return;
       }
     }

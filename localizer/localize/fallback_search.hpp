@@ -4,9 +4,12 @@
 // cell of the scan instead of its keypoints (a keypoint-poor scan), and searched by the
 // correlative search of the scan's vertical structure around each place's centre, ICP from
 // each of its poses (localizer/verify/correlative_search.hpp). In two rounds: the first places
-// of each first, then the rest. Scratch kept across scans; one scan at a time.
+// of each first, then the rest. A pose either accepts is refused when a later place fits the
+// scan elsewhere too (the voting's uniqueness test, over the places the fallback goes through).
+// Scratch kept across scans; one scan at a time.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <utility>
 #include <vector>
 
@@ -40,6 +43,13 @@ class FallbackSearch {
   }
 
  private:
+  // UniquenessConfig for the pose accepted at verifier.tried()[at] (r's): the places tried after
+  // it that may rival it, up to `competitors` of them, given the same fallback step (`fits`,
+  // into a copy of r). True when one accepts the scan at a distinct pose, or when the budget
+  // runs out before they are checked; r keeps the counts and times of these steps.
+  bool has_rival(std::size_t at, const std::vector<PlaceScore>& tried, const UniquenessConfig& u,
+                 ScanBudget& budget, LocalizeResult& r,
+                 const std::function<bool(const PlaceScore&, LocalizeResult&)>& fits);
   void describe_dense(const PreparedCloud& scan, float spacing_m, platform::WorkerPool& pool);
   void level_for_search(const PreparedCloud& scan);
   bool search_place(const PlaceScore& candidate, const PreparedCloud& scan,

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -12,6 +11,7 @@
 #include "localizer/localize/map_builder.hpp"
 #include "localizer/localize/place_verifier.hpp"
 #include "localizer/localize/scan_budget.hpp"
+#include "localizer/localize/uniqueness.hpp"
 #include "platform/clock.hpp"
 
 namespace ishot::localizer {
@@ -134,17 +134,13 @@ struct Localizer::State {
     // LocalizerConfig::probe_first says.
     // Near places are skipped, so look further down the ranking than `competitors`.
     voter.candidates(4 * static_cast<std::size_t>(u.competitors) + 1, rivals);
-    const double max_angle_rad = u.distinct_deg * std::numbers::pi / 180.0;
     const Eigen::Vector3d at = r.T_map_base.translation();
     int checked = 0;
     for (const PlaceScore& rival : rivals) {
       if (checked == u.competitors) break;
       if (budget.expired(r.budget_exhausted))
         return true;  // unchecked: no pose, not an unproven one
-      if (rival.place == accepted.place ||
-          (db.T_world_base(rival.place).translation() - at).norm() <= u.near_m) {
-        continue;
-      }
+      if (rival.place == accepted.place || !may_rival(db, rival.place, at, u)) continue;
       ++checked;
       LocalizeResult trial = r;
       trial.success = false;
@@ -152,12 +148,7 @@ struct Localizer::State {
       r.candidates_tried = trial.candidates_tried;
       r.time_ms = trial.time_ms;
       r.refused = trial.refused;
-      if (!fits) continue;
-      const Eigen::Isometry3d delta = r.T_map_base.inverse() * trial.T_map_base;
-      if (delta.translation().norm() > u.distinct_m ||
-          Eigen::AngleAxisd(delta.linear()).angle() > max_angle_rad) {
-        return true;
-      }
+      if (fits && distinct_poses(r.T_map_base, trial.T_map_base, u)) return true;
     }
     return false;
   }
@@ -264,12 +255,8 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
       }
       if (s.budget.expired(r.budget_exhausted)) break;
       if (s.verifier.verify(candidate, config_, pool, r, config_.probe_first)) {
-        if (s.has_rival(candidate, config_, pool, r)) {
-          r.success = false;  // no pose rather than one of two (or than an unchecked one)
-          r.status =
-              r.budget_exhausted ? LocalizeStatus::kBudgetExhausted : LocalizeStatus::kAmbiguous;
-          r.T_map_base = Eigen::Isometry3d::Identity();
-        }
+        // No pose rather than one of two (or than an unchecked one).
+        if (s.has_rival(candidate, config_, pool, r)) refuse_as_ambiguous(r);
         r.time_ms.total = ms_since(t_start);
         return r;
       }

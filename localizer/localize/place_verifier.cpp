@@ -34,6 +34,14 @@ double slack_gate(const PlaceDbView& db, const LocalizerConfig& c) {
   return level && *level > 0.0 ? c.max_slack * *level : 0.0;
 }
 
+// LocalizerConfig::max_loose_free_space in m^2 of residual times the free-space share: times
+// the map's stored fit level (0 without one, or with a setting of 0: no test).
+double loose_free_space_gate(const PlaceDbView& db, const LocalizerConfig& c) {
+  if (c.max_loose_free_space <= 0.0) return 0.0;
+  const std::optional<double> level = stored_fit_residual_m2(db);
+  return level && *level > 0.0 ? c.max_loose_free_space * *level : 0.0;
+}
+
 }  // namespace
 
 double probe_gate(const LocalizerConfig& config, double accept_residual_m2) {
@@ -56,6 +64,7 @@ PlaceVerifier::PlaceVerifier(const PlaceDbView& db, const DescriptorSectionView&
       probe_points_(static_cast<std::size_t>(std::max(config.dense_fallback.probe_points, 1))),
       free_space_(config.free_space),
       max_free_space_violation_(config.max_free_space_violation),
+      max_free_space_per_level_(loose_free_space_gate(db, config)),
       min_weakest_constraint_(config.min_weakest_constraint),
       max_residual_per_constraint_m2_(slack_gate(db, config)) {}
 
@@ -193,7 +202,9 @@ bool PlaceVerifier::align(const PlaceScore& candidate, const Eigen::Isometry3d& 
       free_space_ready_ = true;
     }
     r.free_space_violation = free_space_.test(target_, icp_result.T_target_source).ratio();
-    if (r.free_space_violation > max_free_space_violation_) {
+    if (r.free_space_violation > max_free_space_violation_ ||
+        (max_free_space_per_level_ > 0.0 &&
+         r.free_space_violation * icp_result.residual_m2 > max_free_space_per_level_)) {
       ++r.refused.free_space;
       return false;
     }

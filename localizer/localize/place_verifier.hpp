@@ -97,6 +97,7 @@ class PlaceVerifier {
   std::size_t probe_points_;  // DenseFallbackConfig::probe_points
   FreeSpaceCheck free_space_;
   double max_free_space_violation_;
+  double max_free_space_per_level_;  // max_loose_free_space times the map's fit level; 0 = none
   double min_weakest_constraint_;
   double max_residual_per_constraint_m2_;  // max_slack times the map's fit level; 0 = no test
 

@@ -248,6 +248,52 @@ TEST_F(KittiLocalize, SlackGateMeasuresTheResidualInTheMapsFitLevel) {
   }
 }
 
+// The loose free-space gate (LocalizerConfig::max_loose_free_space) weighs the share of the
+// place the scan looked through by the residual in units of the map's stored fit level: with a
+// stored level that puts an accepted pose at half the gate the pose is the same bit for bit, at
+// twice the gate that place is refused for free space. (The slack gate is off here: the level
+// moves it too.)
+TEST_F(KittiLocalize, LooseFreeSpaceGateWeighsTheShareByTheResidualInTheMapsFitLevel) {
+  const DbFeatures f = feature_config_from_db(db_->view());
+  CountingVoter voter(keypoints_per_place(db_->view()), {});
+  LocalizerConfig config;
+  config.max_slack = 0.0;
+  ASSERT_GT(config.max_loose_free_space, 0.0);
+  Localizer plain(db_->view(), f.features, f.intensity, config, voter, pool_->size());
+  // The query whose accepted pose looks through the most of its place (a share of 0 cannot be
+  // weighed).
+  int frame = -1;
+  LocalizeResult base;
+  for (const int q : {3, 5, 95, 199}) {
+    const LocalizeResult r = plain.localize(query(q), {}, Eigen::Vector3f::Zero(), *pool_);
+    ASSERT_TRUE(r.success) << q << ": " << to_string(r.status);
+    if (frame < 0 || r.free_space_violation > base.free_space_violation) {
+      frame = q;
+      base = r;
+    }
+  }
+  ASSERT_GT(base.free_space_violation, 0.0);
+  EXPECT_EQ(base.refused.free_space, 0);
+  const double level_at_gate =
+      base.free_space_violation * base.icp_residual_m2 / config.max_loose_free_space;
+  for (const double share : {0.5, 2.0}) {
+    SCOPED_TRACE(share);
+    PlaceDb with_level = *db_copy_;
+    with_level.metadata.emplace_back(kFitResidualKey, std::to_string(level_at_gate / share));
+    Localizer gated(with_level.view(), f.features, f.intensity, config, voter, pool_->size());
+    const LocalizeResult r = gated.localize(query(frame), {}, Eigen::Vector3f::Zero(), *pool_);
+    if (share < 1.0) {
+      ASSERT_TRUE(r.success) << frame;
+      EXPECT_EQ(r.refused.free_space, 0);
+      EXPECT_TRUE(r.T_map_base.isApprox(base.T_map_base, 0.0));
+    } else {
+      EXPECT_GE(r.refused.free_space, 1);
+      EXPECT_TRUE(!r.success || r.place_id != base.place_id ||
+                  !r.T_map_base.isApprox(base.T_map_base, 0.0));
+    }
+  }
+}
+
 TEST_F(KittiLocalize, SameSeedSamePoseBitForBitWithOneAndTwoWorkersAndFewAllocations) {
   const DbFeatures f = feature_config_from_db(db_->view());
   CountingVoter voter(keypoints_per_place(db_->view()), {});
@@ -414,8 +460,9 @@ class FixedVoter final : public PlaceVoter {
 };
 
 // A look-alike place: frame 94's cloud once where it was scanned and once 200 m away (a site
-// that repeats a design). Query 95 fits both, so it is refused as ambiguous; without the
-// uniqueness test it is localized at the copy the voter ranks first.
+// that repeats a design). Query 95 fits both, so it is refused as ambiguous, also when the
+// fallback finds its pose; without the uniqueness test it is localized at the place the voter
+// ranks first.
 TEST_F(KittiLocalize, AScanThatFitsTwoPlacesIsAmbiguous) {
   MapBuildConfig config;
   config.features = ishot::test::kitti_feature_config();
@@ -455,6 +502,34 @@ TEST_F(KittiLocalize, AScanThatFitsTwoPlacesIsAmbiguous) {
   EXPECT_EQ(t.place_id, 94u);
   EXPECT_LT((t.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
   EXPECT_EQ(t.candidates_tried, 1);
+
+  // The fallback's poses get the same test. Query 95 with 6 keypoints has no cluster in either
+  // place; the dense fallback, or the correlative search, accepts it at 94 and then at the copy.
+  FeatureConfig sparse = f.features;
+  sparse.iss.non_max_radius_m = 12.0f;
+  for (const bool dense : {true, false}) {
+    SCOPED_TRACE(dense ? "dense fallback" : "search");
+    LocalizerConfig c;
+    c.dense_fallback.accept_residual_m2 = 0.01;  // KITTI's fits (the dense fallback's test)
+    if (!dense) c.dense_fallback.below_keypoints = 0;
+    for (const int competitors : {3, 0}) {
+      c.uniqueness.competitors = competitors;
+      Localizer fallback(view, sparse, f.intensity, c, voter, pool_->size());
+      const LocalizeResult d = fallback.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+      EXPECT_LT(d.keypoints, 8);
+      EXPECT_EQ(d.dense_fallback, dense);
+      EXPECT_EQ(d.searched, !dense);
+      if (competitors > 0) {
+        EXPECT_FALSE(d.success);
+        EXPECT_EQ(d.status, LocalizeStatus::kAmbiguous) << to_string(d.status);
+        EXPECT_TRUE(d.T_map_base.isApprox(Eigen::Isometry3d::Identity()));
+      } else {
+        ASSERT_TRUE(d.success) << to_string(d.status);
+        EXPECT_EQ(d.place_id, 94u);
+        EXPECT_LT((d.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
+      }
+    }
+  }
 }
 
 // The time budget: a budget that has run out when the scan is prepared stops before any
