@@ -59,12 +59,14 @@ struct Scan {
   double yaw_rad = 0.0;
   double sensor_height_m = 0.0;  // pole set: height of the mount above the ground
   std::vector<Occluder> occluders;
+  std::vector<RemovedBox> removed;  // the changed set: world objects gone since the mapping
 };
 
 struct Job {
   std::string name;  // relative path of the pcap
   std::filesystem::path pcap;
   const Scene* scene = nullptr;
+  std::unique_ptr<Scene> own_base;  // under own_scene: the world without its removed objects
   std::unique_ptr<Scene> own_scene;
   Trajectory trajectory = Trajectory::constant(Eigen::Isometry3d::Identity());
   int64_t t_start_ns = 0;
@@ -312,6 +314,7 @@ void write_scenario_yaml(const std::filesystem::path& path, const ScenarioConfig
   set("pole", c.pole);
   set("occlusion", c.occlusion);
   if (c.offroute.scans > 0) set("offroute", c.offroute);
+  if (c.changed.scans > 0) set("changed", c.changed);
   e << YAML::EndMap;
   e << YAML::Key << "calibration_drive_s" << YAML::Value << c.calibration_drive_s << YAML::Key
     << "scan_duration_s" << YAML::Value << c.scan_duration_s << YAML::Key << "pole_height_m"
@@ -371,6 +374,7 @@ ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed) {
       c.pole.scans = 4;
       c.occlusion.scans = 4;
       c.offroute.scans = 6;
+      c.changed.scans = 6;
       break;
     case ScenarioSize::kPaper:
       c.world = world_for(400.0);
@@ -380,6 +384,7 @@ ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed) {
       c.pole.scans = 41;
       c.occlusion.scans = 31;
       c.offroute.scans = 30;
+      c.changed.scans = 30;
       break;
   }
   c.pole.clearance_m = 1.0;  // a person holding a pole, no vehicle
@@ -398,6 +403,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
     std::filesystem::create_directories(out / dir);
   }
   if (c.offroute.scans > 0) std::filesystem::create_directories(out / "test/offroute");
+  if (c.changed.scans > 0) std::filesystem::create_directories(out / "test/changed");
   say("generating the world (" + std::to_string(static_cast<int>(c.world.size_x_m)) + " m x " +
       std::to_string(static_cast<int>(c.world.size_y_m)) + " m, seed " + std::to_string(c.seed) +
       ")");
@@ -435,6 +441,11 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
         s.T_world_base = pose_on_terrain(world, p.x(), p.y(), s.yaw_rad, c.route);
       }
       if (occluded) s.occluders = place_occluders(world, p, c, hash_key(key, 0xC0));
+      if (std::string(name) == "changed") {
+        SiteChanges changes = draw_site_changes(world, p, c.site_changes, hash_key(key, 0xD0));
+        s.occluders = std::move(changes.added);
+        s.removed = std::move(changes.removed);
+      }
       scans.push_back(std::move(s));
     }
   };
@@ -442,7 +453,9 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   add_set("gator", c.gator, 2);
   add_set("pole", c.pole, 3);
   add_set("occlusion", c.occlusion, 4);
-  add_set("offroute", c.offroute, 5);  // last: the other sets' recordings keep their seeds
+  // Last: the other sets' recordings keep their seeds.
+  add_set("offroute", c.offroute, 5);
+  add_set("changed", c.changed, 6);
 
   // Jobs: the mapping drive first (the longest), then the rest.
   std::vector<std::unique_ptr<Job>> jobs;
@@ -474,8 +487,12 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
     if (s.set == "pole") {
       job->recording.mount.base_mount_translation_m = {0.0, 0.0, s.sensor_height_m};
     }
+    if (!s.removed.empty()) {
+      job->own_base = std::make_unique<RemovedScene>(world, s.removed);
+      job->scene = job->own_base.get();
+    }
     if (!s.occluders.empty()) {
-      job->own_scene = std::make_unique<OccludedScene>(world, s.occluders);
+      job->own_scene = std::make_unique<OccludedScene>(*job->scene, s.occluders);
       job->scene = job->own_scene.get();
     }
     jobs.push_back(std::move(job));
@@ -523,8 +540,9 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   write_mount_yaml(out / "map" / "mount.yaml", jobs[0]->summary.mount);
   write_tum(out / "calibration" / "trajectory.tum", calibration_trajectory);
   write_mount_yaml(out / "calibration" / "mount.yaml", jobs[1]->summary.mount);
-  for (const char* set : {"train", "gator", "pole", "occlusion", "offroute"}) {
+  for (const char* set : {"train", "gator", "pole", "occlusion", "offroute", "changed"}) {
     if (std::string(set) == "offroute" && c.offroute.scans == 0) continue;
+    if (std::string(set) == "changed" && c.changed.scans == 0) continue;
     std::vector<Scan> members;
     const std::filesystem::path dir =
         std::string(set) == "train" ? out / "train" : out / "test" / set;
@@ -546,16 +564,17 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
                       SimLidar(c.recording.lidar, c.epoch_ns, 0).intensity().true_lut());
   {
     std::ofstream csv(out / "truth" / "scans.csv");
-    csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders\n";
+    csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders,"
+           "removed\n";
     for (const Scan& s : scans) {
       const Eigen::Vector3d t = s.T_world_base.translation();
       char line[200];
       std::snprintf(
-          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu\n", s.set.c_str(),
+          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu,%zu\n", s.set.c_str(),
           s.index, t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
           s.set == "pole" ? s.sensor_height_m : c.recording.mount.base_mount_translation_m.z(),
           sampler.distance_to_route_m(t.head<2>()), sampler.route_visibility(t.head<2>()),
-          s.occluders.size());
+          s.occluders.size(), s.removed.size());
       csv << line;
     }
   }
@@ -567,6 +586,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
                                        : s.set == "gator"    ? std::array<uint8_t, 3>{128, 0, 200}
                                        : s.set == "pole"     ? std::array<uint8_t, 3>{255, 105, 180}
                                        : s.set == "offroute" ? std::array<uint8_t, 3>{0, 120, 255}
+                                       : s.set == "changed"  ? std::array<uint8_t, 3>{255, 200, 0}
                                                              : std::array<uint8_t, 3>{220, 0, 220};
     overlays.markers.push_back({s.T_world_base.translation().head<2>(), rgb, 4});
   }

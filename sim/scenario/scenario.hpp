@@ -3,7 +3,8 @@
 // mapping drive along its roads; a calibration drive; a training set of static scans; test sets
 // gator (vehicle, within 10 m of the mapping route, random heading), pole (no vehicle, sensor
 // levelled at 0.8-2.5 m), occlusion (next to structures, with people and crates close by that
-// the map does not have) and offroute (vehicle, 8-15 m from every part of the mapping route).
+// the map does not have), offroute (vehicle, 8-15 m from every part of the mapping route) and
+// changed (vehicle, near the route, on a site whose movable things changed since the mapping).
 // Output layout: docs/simulator.md. Same config -> same bytes.
 #include <cstdint>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "sim/scenario/route.hpp"
+#include "sim/scenario/site_changes.hpp"
 #include "sim/sensor/recording.hpp"
 #include "sim/world/world.hpp"
 
@@ -53,6 +55,11 @@ struct ScenarioConfig {
                          .min_offset_from_route_m = 8.0,
                          .clearance_m = 3.0,
                          .hidden_max_route_visibility = 0.25};
+  // Vehicle scans near the route (as gator) of a site that changed after the mapping drive:
+  // vehicles and containers removed, moved and added, people about (site_changes.hpp). Made
+  // only with scans > 0.
+  ScanSetConfig changed{.scans = 0};
+  SiteChangeConfig site_changes;
   double pole_height_min_m = 0.8;
   double pole_height_max_m = 2.5;
   int occluders_min = 1, occluders_max = 3;      // people / crates placed 1.2-3.5 m from the sensor
@@ -61,7 +68,7 @@ struct ScenarioConfig {
 };
 
 // The preset of a size: tiny (unit tests, seconds), small (the demo), paper (438 places' worth,
-// 58/41/31 test scans).
+// 58/41/31 test scans, 30 offroute and 30 changed).
 [[nodiscard]] ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed);
 
 struct ScenarioReport {

@@ -285,7 +285,8 @@ TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line,
-            "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders");
+            "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders,"
+            "removed");
   int offroute = 0;
   std::vector<double> hidden, open;  // the route visibility of the odd and the even scans
   while (std::getline(csv, line)) {
@@ -310,6 +311,42 @@ TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   ASSERT_EQ(hidden.size(), 1u);
   ASSERT_EQ(open.size(), 2u);
   EXPECT_LT(hidden[0], std::min(open[0], open[1]));
+}
+
+// The changed set: vehicle scans near the route of a site whose movable things changed; the
+// other sets keep their bytes, and each changed scan says what changed around it.
+TEST(Scenario, ChangedScansSeeASiteThatChangedSinceTheMapping) {
+  const auto root = test::temp_dir();
+  ScenarioConfig c = minimal(9, 2);
+  c.world = scenario_preset(ScenarioSize::kSmall, 9).world;  // parked vehicles and containers
+  c.route.max_length_m = 60.0;
+  (void)generate_scenario(c, root / "without");
+  EXPECT_FALSE(std::filesystem::exists(root / "without/test/changed"));
+  c.changed.scans = 2;
+  c.site_changes.changed_min = c.site_changes.changed_max = 1.0;  // every movable thing in view
+  c.site_changes.view_m = 200.0;
+  (void)generate_scenario(c, root / "with");
+  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
+            read_all(root / "without/test/occlusion/scan_000.pcap"));
+  EXPECT_EQ(read_ground_truth(root / "with/test/changed/ground_truth.csv").size(), 2u);
+  std::ifstream csv(root / "with/truth/scans.csv");
+  std::string line;
+  int changed = 0;
+  while (std::getline(csv, line)) {
+    if (line.rfind("changed,", 0) != 0) continue;
+    ++changed;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream f(line);
+    std::string set;
+    double scan, x, y, z, yaw, height, distance, visibility;
+    int occluders = -1, removed = -1;
+    f >> set >> scan >> x >> y >> z >> yaw >> height >> distance >> visibility >> occluders >>
+        removed;
+    EXPECT_LE(distance, 10.0);
+    EXPECT_GE(removed, 4) << line;        // the small site's vehicles, at least
+    EXPECT_GE(occluders, 1 + 1) << line;  // a person and a new arrival, at least
+  }
+  EXPECT_EQ(changed, 2);
 }
 
 }  // namespace
