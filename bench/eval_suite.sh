@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # The multi-seed evaluation: for every seed, simulate the scenario, calibrate the intensity,
 # build the map, fit the voting model and evaluate the localization pipelines on the gator,
-# pole and occlusion sets (the paper's; the "overall" rows) and, where the scenario has it, on
-# the offroute set apart (results-offroute/); then one table per seed and the mean and minimum
-# over the seeds.
+# pole and occlusion sets (the paper's; the "overall" rows) and, where the scenario has them, on
+# the offroute and changed sets apart (results-offroute/, results-changed/); then one table per
+# seed and the mean and minimum over the seeds.
 #
 #   bench/eval_suite.sh --ishot build/tools/ishot --scenario paper --seeds 11,12,13 --out DIR \
 #     [--pipelines ishot-voting,shot-global] [--time-budget-ms MS] [--threads N]
 #
 # DIR/seed-<S>/ holds the scenario, intensity.yaml, map.ishotdb, model.yaml and results/
-# (eval-localization's results.json and scans.csv) and results-offroute/; a seed whose
-# results.json exists is not run again. DIR/suite.json has every seed's overall row per pipeline
-# and the mean and minimum, and the offroute rows.
+# (eval-localization's results.json and scans.csv), results-offroute/ and results-changed/; a
+# seed whose results.json exists is not run again. DIR/suite.json has every seed's overall row
+# per pipeline and the mean and minimum, and the offroute and changed rows.
 # Needs python3 (standard library only) for the tables.
 set -euo pipefail
 
@@ -75,11 +75,12 @@ for seed in "${seed_list[@]}"; do
   step "$d/eval.log" "$ishot" eval-localization --db "$d/map.ishotdb" --model "$d/model.yaml" \
     --intensity "$d/intensity.yaml" "${eval_options[@]}" --out "$d/results" \
     --scans "$s/test/gator" "$s/test/pole" "$s/test/occlusion"
-  if [[ -d "$s/test/offroute" ]]; then
-    step "$d/eval-offroute.log" "$ishot" eval-localization --db "$d/map.ishotdb" \
+  for apart in offroute changed; do
+    [[ -d "$s/test/$apart" ]] || continue
+    step "$d/eval-$apart.log" "$ishot" eval-localization --db "$d/map.ishotdb" \
       --model "$d/model.yaml" --intensity "$d/intensity.yaml" "${eval_options[@]}" \
-      --out "$d/results-offroute" --scans "$s/test/offroute"
-  fi
+      --out "$d/results-$apart" --scans "$s/test/$apart"
+  done
 done
 
 python3 - "$out" "${seed_list[@]}" <<'EOF'
@@ -88,17 +89,18 @@ out, seeds = sys.argv[1], sys.argv[2:]
 keys = ["success_rate", "wrong_poses", "median_s", "p99_s", "max_s", "budget_exhausted",
         "median_translation_error_m", "median_rotation_error_deg"]
 rows = {}  # pipeline -> seed -> overall row
-offroute = {}  # pipeline -> seed -> the offroute set's row, with its coverage bins
+apart = {"offroute": {}, "changed": {}}  # set -> pipeline -> seed -> its row, coverage bins
 for seed in seeds:
     with open(f"{out}/seed-{seed}/results/results.json") as f:
         for pipeline, sets in json.load(f)["pipelines"].items():
             rows.setdefault(pipeline, {})[seed] = {k: sets["overall"].get(k) for k in keys}
-    try:
-        with open(f"{out}/seed-{seed}/results-offroute/results.json") as f:
-            for pipeline, sets in json.load(f)["pipelines"].items():
-                offroute.setdefault(pipeline, {})[seed] = sets["overall"]
-    except FileNotFoundError:
-        pass
+    for name, by_pipeline in apart.items():
+        try:
+            with open(f"{out}/seed-{seed}/results-{name}/results.json") as f:
+                for pipeline, sets in json.load(f)["pipelines"].items():
+                    by_pipeline.setdefault(pipeline, {})[seed] = sets["overall"]
+        except FileNotFoundError:
+            pass
 
 def line(name, r):
     def num(k, scale=1.0, fmt="{:.3f}"):
@@ -126,14 +128,16 @@ for pipeline, by_seed in rows.items():
     print(line("mean", mean))
     print(line("worst", worst))
     summary[pipeline] = {"seeds": by_seed, "mean": mean, "worst": worst}
-    if pipeline in offroute:
-        print(f"{pipeline} offroute (coverage: share of scan points within 0.3 m of the map)")
-        for seed, r in offroute[pipeline].items():
+    for name, by_pipeline in apart.items():
+        if pipeline not in by_pipeline:
+            continue
+        print(f"{pipeline} {name} (coverage: share of scan points within 0.3 m of the map)")
+        for seed, r in by_pipeline[pipeline].items():
             bins = ", ".join(f"{b} {v['scans']}" + ("" if v["success_rate"] is None else
                              f" at {100 * v['success_rate']:.0f}%")
                              for b, v in r["coverage"].items() if v["scans"] > 0)
             print(line(seed, {k: r.get(k) for k in keys}) + f"   {bins}")
-        summary[pipeline]["offroute"] = offroute[pipeline]
+        summary[pipeline][name] = by_pipeline[pipeline]
 with open(f"{out}/suite.json", "w") as f:
     json.dump(summary, f, indent=1)
 print(f"\n{out}/suite.json")
