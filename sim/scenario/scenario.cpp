@@ -60,6 +60,7 @@ struct Scan {
   double sensor_height_m = 0.0;  // pole set: height of the mount above the ground
   std::vector<Occluder> occluders;
   std::vector<RemovedBox> removed;  // the changed set: world objects gone since the mapping
+  double packet_loss = 0.0, packet_reorder = 0.0;  // NetworkConfig's, for this scan
 };
 
 struct Job {
@@ -302,6 +303,10 @@ void write_scenario_yaml(const std::filesystem::path& path, const ScenarioConfig
     if (s.min_offset_from_route_m > 0.0) {
       e << YAML::Key << "min_offset_from_route_m" << YAML::Value << s.min_offset_from_route_m;
     }
+    if (s.odd_scans_packet_loss > 0.0 || s.odd_scans_packet_reorder > 0.0) {
+      e << YAML::Key << "odd_scans_packet_loss" << YAML::Value << s.odd_scans_packet_loss
+        << YAML::Key << "odd_scans_packet_reorder" << YAML::Value << s.odd_scans_packet_reorder;
+    }
     if (s.hidden_max_route_visibility < 1.0) {
       e << YAML::Key << "hidden_max_route_visibility" << YAML::Value
         << s.hidden_max_route_visibility;
@@ -441,6 +446,10 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
         s.T_world_base = pose_on_terrain(world, p.x(), p.y(), s.yaw_rad, c.route);
       }
       if (occluded) s.occluders = place_occluders(world, p, c, hash_key(key, 0xC0));
+      if (i % 2 == 1) {
+        s.packet_loss = set.odd_scans_packet_loss;
+        s.packet_reorder = set.odd_scans_packet_reorder;
+      }
       if (std::string(name) == "changed") {
         SiteChanges changes = draw_site_changes(world, p, c.site_changes, hash_key(key, 0xD0));
         s.occluders = std::move(changes.added);
@@ -487,6 +496,8 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
     if (s.set == "pole") {
       job->recording.mount.base_mount_translation_m = {0.0, 0.0, s.sensor_height_m};
     }
+    job->recording.network.data_loss_probability = s.packet_loss;
+    job->recording.network.data_reorder_probability = s.packet_reorder;
     if (!s.removed.empty()) {
       job->own_base = std::make_unique<RemovedScene>(world, s.removed);
       job->scene = job->own_base.get();
@@ -565,16 +576,20 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   {
     std::ofstream csv(out / "truth" / "scans.csv");
     csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders,"
-           "removed\n";
-    for (const Scan& s : scans) {
+           "removed,lost_packets,reordered_packets\n";
+    for (std::size_t i = 0; i < scans.size(); ++i) {
+      const Scan& s = scans[i];
+      const RecordingSummary& summary = jobs[2 + i]->summary;
       const Eigen::Vector3d t = s.T_world_base.translation();
       char line[200];
       std::snprintf(
-          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu,%zu\n", s.set.c_str(),
-          s.index, t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
+          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu,%zu,%llu,%llu\n",
+          s.set.c_str(), s.index, t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
           s.set == "pole" ? s.sensor_height_m : c.recording.mount.base_mount_translation_m.z(),
           sampler.distance_to_route_m(t.head<2>()), sampler.route_visibility(t.head<2>()),
-          s.occluders.size(), s.removed.size());
+          s.occluders.size(), s.removed.size(),
+          static_cast<unsigned long long>(summary.lost_data_packets),
+          static_cast<unsigned long long>(summary.reordered_data_packets));
       csv << line;
     }
   }

@@ -36,6 +36,10 @@ struct ScanSetConfig {
   // vehicles, in parts of the site the mapping drive saw partly; where the site has no such
   // spot, the least visible of 200 free ones (truth/scans.csv has each scan's visibility).
   double hidden_max_route_visibility = 1.0;
+  // The odd scans' recordings on a real network: this share of their LiDAR data packets lost,
+  // this share arriving after the next (NetworkConfig; truth/scans.csv counts both per scan).
+  double odd_scans_packet_loss = 0.0;
+  double odd_scans_packet_reorder = 0.0;
 };
 
 struct ScenarioConfig {
@@ -56,9 +60,11 @@ struct ScenarioConfig {
                          .clearance_m = 3.0,
                          .hidden_max_route_visibility = 0.25};
   // Vehicle scans near the route (as gator) of a site that changed after the mapping drive:
-  // vehicles and containers removed, moved and added, people about (site_changes.hpp). Made
-  // only with scans > 0.
-  ScanSetConfig changed{.scans = 0};
+  // vehicles and containers removed, moved and added, people about (site_changes.hpp); the odd
+  // ones recorded on a lossy network (0.1 % of the data packets lost, 0.1 % late). Made only
+  // with scans > 0.
+  ScanSetConfig changed{
+      .scans = 0, .odd_scans_packet_loss = 0.001, .odd_scans_packet_reorder = 0.001};
   SiteChangeConfig site_changes;
   double pole_height_min_m = 0.8;
   double pole_height_max_m = 2.5;

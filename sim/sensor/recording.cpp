@@ -90,6 +90,13 @@ RecordingSummary write_recording(const Scene& scene, const RecordingConfig& conf
   if (config.gps.enabled) config.lidar.sensor_clock_offset_ns = 0;  // PPS-disciplined: UTC
   if (duration_ns <= 0) throw std::invalid_argument("write_recording: duration_ns must be > 0");
   if (t_start_ns < 0) throw std::invalid_argument("write_recording: t_start_ns must be >= 0");
+  for (const double p :
+       {config.network.data_loss_probability, config.network.data_reorder_probability}) {
+    if (!(p >= 0.0 && p < 1.0)) {
+      throw std::invalid_argument(
+          "NetworkConfig: data loss / reorder probability must be in [0, 1)");
+    }
+  }
   if (!(config.position_interval_min_ms > 0.0) ||
       config.position_interval_max_ms < config.position_interval_min_ms) {
     throw std::invalid_argument("RecordingConfig: position_interval_min_ms must be > 0 and <= max");
@@ -114,6 +121,9 @@ RecordingSummary write_recording(const Scene& scene, const RecordingConfig& conf
   std::array<uint8_t, vlp16::kPacketBytes> data{};
   std::array<uint8_t, kPositionBytes> position{};
   std::array<uint8_t, driver::kEncoderDatagramBytes> encoder{};
+  // A data packet held back by the network: written right after the next data packet.
+  std::array<uint8_t, vlp16::kPacketBytes> late{};
+  bool late_pending = false;
 
   // Sensor link (data + position packets in send order) and encoder link, merged by receive time.
   uint64_t next_data = 0;
@@ -176,8 +186,32 @@ RecordingSummary write_recording(const Scene& scene, const RecordingConfig& conf
           summary.first_firing_ns = t_first;
           summary.first_lidar_record_ns = d.receive_ns;
         }
-        ++next_data;
+        // The first data packet always arrives: it is the recording's time reference.
+        const uint64_t k = next_data++;
+        if (k > 0 && uniform01(hash_key(seed, 0x1055, k)) < net.data_loss_probability) {
+          ++summary.lost_data_packets;
+          advance_sensor();
+          continue;
+        }
         ++summary.lidar_packets;
+        if (k > 0 && !late_pending &&
+            uniform01(hash_key(seed, 0x2E0D, k)) < net.data_reorder_probability) {
+          late = data;
+          late_pending = true;
+          ++summary.reordered_data_packets;
+          advance_sensor();
+          continue;
+        }
+        writer.write(d);
+        if (late_pending) {  // the held packet arrives just after this one
+          driver::Datagram held = d;
+          held.receive_ns = d.receive_ns + 1;
+          held.payload = late;
+          writer.write(held);
+          late_pending = false;
+        }
+        advance_sensor();
+        continue;
       } else {
         position.fill(0);
         store_le32(position.data() + kPositionTohOffset, lidar.toh_us(sensor.send_ns));
@@ -211,6 +245,11 @@ RecordingSummary write_recording(const Scene& scene, const RecordingConfig& conf
       ++summary.encoder_packets;
       advance_encoder();
     }
+  }
+  if (late_pending) {  // held back at the end of the recording: it never arrived
+    --summary.reordered_data_packets;
+    --summary.lidar_packets;
+    ++summary.lost_data_packets;
   }
   writer.flush();
   summary.mount = mount.model(summary.lidar_time_bias_ns() - config.mount.encoder_clock_offset_ns);

@@ -2,7 +2,8 @@
 // One simulated recording: exactly the pcap `ishot record` would have captured from a VLP-16 on
 // the spinning mount (docs/sim-sensor.md "Recording layout"): LiDAR data packets and position
 // packets from 192.168.1.201 (ports 2368 / 8308, broadcast), encoder datagrams from
-// 192.168.1.100 (port 2370), in host receive order, record time = send time + network latency.
+// 192.168.1.100 (port 2370), in host receive order, record time = send time + network latency;
+// with NetworkConfig's loss and reordering, some data packets missing or late.
 // Same config and seed -> byte-identical file. Setup errors throw (PcapError, TrajectoryError,
 // std::invalid_argument); the call is single-threaded and allocates only at setup.
 #include <cstdint>
@@ -31,6 +32,12 @@ struct NetworkConfig {
   int64_t latency_ns = 150'000;           // send -> host receive stamp
   int64_t latency_jitter_sd_ns = 20'000;  // Gaussian, clamped to >= latency/2
   int64_t min_spacing_ns = 10'000;        // one link: frames arrive in order, this far apart
+  // A real network now and then loses a LiDAR data packet, or delivers one after the next
+  // (ours: 0 / 0; about 0.1 % each on a loaded vehicle network). Each data packet is lost with
+  // the first probability; a packet not lost is held back with the second and received right
+  // after the next data packet (its own sensor timestamp kept).
+  double data_loss_probability = 0.0;
+  double data_reorder_probability = 0.0;
 };
 
 struct GpsConfig {
@@ -56,8 +63,10 @@ struct RecordingSummary {
   uint64_t lidar_packets = 0;
   uint64_t position_packets = 0;
   uint64_t encoder_packets = 0;
-  int64_t first_firing_ns = 0;        // host time of the first data packet's first firing
-  int64_t first_lidar_record_ns = 0;  // its pcap record time
+  uint64_t lost_data_packets = 0;       // not written (NetworkConfig::data_loss_probability)
+  uint64_t reordered_data_packets = 0;  // written after the next data packet
+  int64_t first_firing_ns = 0;          // host time of the first data packet's first firing
+  int64_t first_lidar_record_ns = 0;    // its pcap record time
   // What host-aligned decoding (driver TimeBase, docs/time.md) adds to true firing times:
   // decoded t_ns = true firing time + lidar_time_bias_ns.
   [[nodiscard]] int64_t lidar_time_bias_ns() const noexcept {

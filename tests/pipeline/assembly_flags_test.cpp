@@ -1,8 +1,9 @@
 // Scans with missing data are flagged with what is missing, never silently stitched: an encoder
 // gap (datagrams removed from the pcap), a LiDAR gap (data packets removed), a stopped motor, a
-// recording too short for the turns asked for.
+// recording too short for the turns asked for, a lossy network.
 #include <gtest/gtest.h>
 
+#include "driver/io/capture_replay.hpp"
 #include "pipeline/scan_assembler.hpp"
 #include "tests/pipeline/sim_recording.hpp"
 #include "tests/support/temp_dir.hpp"
@@ -90,6 +91,41 @@ TEST_F(FlaggedScans, LidarGapOutsideTheScanWindowIsNotAnIssue) {
   const Scan scan = assemble_scan(cut, rec_.summary.mount, nullptr, config_);
   EXPECT_TRUE(scan.report.ok()) << scan.report.summary();
   EXPECT_EQ(scan.cloud.size(), clean_points_);
+}
+
+// A lossy network (the simulator's NetworkConfig: 1 % of the data packets lost, 1 % delivered
+// after the next): the driver counts exactly what the recording lost and reordered, and the scan
+// reports the gaps of both (a late packet is dropped: its points are missing too).
+TEST(FlaggedScan, NetworkLossAndReorderingAreCountedExactly) {
+  sim::RecordingConfig rc = test::recording_config(1.0);
+  rc.network.data_loss_probability = 0.01;
+  rc.network.data_reorder_probability = 0.01;
+  const auto rec = test::write_static_scan(test::temp_dir() / "lossy.pcap", 1.4, rc);
+  ASSERT_GT(rec.summary.lost_data_packets, 3u);  // of ~1,050: 1 % is ~10 each
+  ASSERT_GT(rec.summary.reordered_data_packets, 3u);
+  driver::CaptureReplay replay(rec.pcap);
+  const driver::CaptureSummary s = replay.run([](uint64_t, const driver::PointCloud&) {});
+  EXPECT_EQ(s.lost_packets, rec.summary.lost_data_packets);
+  EXPECT_EQ(s.reordered_dropped, rec.summary.reordered_data_packets);
+  EXPECT_EQ(s.lidar_packets + s.reordered_dropped, rec.summary.lidar_packets);  // all written
+  EXPECT_EQ(s.malformed_packets, 0u);
+
+  AssemblyConfig config;
+  config.rotations = 1;
+  const Scan scan = assemble_scan(rec.pcap, rec.summary.mount, nullptr, config);
+  EXPECT_TRUE(scan.report.complete);
+  EXPECT_FALSE(scan.report.ok());
+  EXPECT_GE(count_issues(scan.report, IssueKind::kLidarGap), 1u) << scan.report.summary();
+  // Within the one turn (about 1 s of the 1.4 s): at most what the recording lost and held back.
+  EXPECT_GT(scan.report.lost_lidar_packets, 0u);
+  EXPECT_LE(scan.report.lost_lidar_packets,
+            rec.summary.lost_data_packets + rec.summary.reordered_data_packets);
+  // The recording without them, the same seed: the same bytes otherwise (no packet is lost or
+  // held back with probabilities of 0).
+  const auto clean =
+      test::write_static_scan(test::temp_dir() / "clean.pcap", 1.4, test::recording_config(1.0));
+  EXPECT_EQ(clean.summary.lost_data_packets, 0u);
+  EXPECT_EQ(clean.summary.lidar_packets, rec.summary.lidar_packets + rec.summary.lost_data_packets);
 }
 
 TEST(FlaggedScan, StoppedMotorAndIncompleteScan) {

@@ -286,7 +286,7 @@ TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   std::getline(csv, line);
   EXPECT_EQ(line,
             "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders,"
-            "removed");
+            "removed,lost_packets,reordered_packets");
   int offroute = 0;
   std::vector<double> hidden, open;  // the route visibility of the odd and the even scans
   while (std::getline(csv, line)) {
@@ -325,6 +325,7 @@ TEST(Scenario, ChangedScansSeeASiteThatChangedSinceTheMapping) {
   c.changed.scans = 2;
   c.site_changes.changed_min = c.site_changes.changed_max = 1.0;  // every movable thing in view
   c.site_changes.view_m = 200.0;
+  c.changed.odd_scans_packet_loss = c.changed.odd_scans_packet_reorder = 0.02;  // ~20 each
   (void)generate_scenario(c, root / "with");
   EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
             read_all(root / "without/test/occlusion/scan_000.pcap"));
@@ -339,9 +340,17 @@ TEST(Scenario, ChangedScansSeeASiteThatChangedSinceTheMapping) {
     std::istringstream f(line);
     std::string set;
     double scan, x, y, z, yaw, height, distance, visibility;
-    int occluders = -1, removed = -1;
+    int occluders = -1, removed = -1, lost = -1, reordered = -1;
     f >> set >> scan >> x >> y >> z >> yaw >> height >> distance >> visibility >> occluders >>
-        removed;
+        removed >> lost >> reordered;
+    // The odd scan's recording lost packets and got some late; the even one's all in order.
+    if (static_cast<int>(scan) % 2 == 1) {
+      EXPECT_GT(lost, 0) << line;
+      EXPECT_GT(reordered, 0) << line;
+    } else {
+      EXPECT_EQ(lost, 0) << line;
+      EXPECT_EQ(reordered, 0) << line;
+    }
     EXPECT_LE(distance, 10.0);
     EXPECT_GE(removed, 4) << line;        // the small site's vehicles, at least
     EXPECT_GE(occluders, 1 + 1) << line;  // a person and a new arrival, at least
