@@ -221,8 +221,13 @@ TEST(Scenario, OcclusionScansHaveCloseOccludersTheMapLacks) {
   std::ifstream csv(root / "truth/scans.csv");
   std::string line;
   bool found = false;
-  while (std::getline(csv, line))
-    found = found || (line.rfind("occlusion,0,", 0) == 0 && line.back() == '3');
+  while (std::getline(csv, line)) {
+    if (line.rfind("occlusion,0,", 0) != 0) continue;
+    // The tenth column counts the scan's occluders.
+    std::size_t at = 0;
+    for (int comma = 0; comma < 9; ++comma) at = line.find(',', at) + 1;
+    found = line.compare(at, 2, "3,") == 0;
+  }
   EXPECT_TRUE(found);
   // The occluders stand 1.2-3.5 m away: the occlusion scan has many returns that close.
   std::size_t close = 0, total = 0;
