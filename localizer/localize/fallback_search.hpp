@@ -4,8 +4,9 @@
 // cell of the scan instead of its keypoints (a keypoint-poor scan), and searched by the
 // correlative search of the scan's vertical structure around each place's centre, ICP from
 // each of its poses (localizer/verify/correlative_search.hpp). In two rounds: the first places
-// of each first, then the rest. A pose either accepts is refused when a later place fits the
-// scan elsewhere too (the voting's uniqueness test, over the places the fallback goes through).
+// of each first, then the rest. A pose that either accepts is refused when a later place fits
+// the scan elsewhere too (the voting's uniqueness test, over the places the fallback goes
+// through).
 // Scratch kept across scans; one scan at a time.
 #include <cstddef>
 #include <cstdint>

@@ -83,12 +83,12 @@ struct LocalizerConfig {
   double max_free_space_violation = 0.08;
   // ... and tighter for a pose that fits loosely: refused when that share times the ICP residual
   // in units of the map's stored fit level (localize/fit_level.hpp) is above this. A true pose
-  // either fits near the map's level (the real yard's look through up to 7.5 % of the place
-  // where the map saw parked things that left) or, fitting loosely (parts the map never saw),
-  // hardly contradicts what the map saw; a look-alike stretch does both. Not tested for a map
-  // without a fit level, or with no free-space test; 0 = not tested. 0.1: above every true pose of
-  // the development data (at most 0.075), below every wrong pose they have shown (0.165-0.178 for
-  // the ones with the largest share; how it was chosen: docs/results.md).
+  // either fits near the map's level (the real yard's, which look through up to 7.5 % of their
+  // place) or, fitting loosely (parts the map never saw), hardly contradicts what the map saw;
+  // a look-alike stretch does both. Not tested for a map without a fit level, or with no
+  // free-space test; 0 = not tested. 0.1: above every true pose of the development data (at
+  // most 0.075), below their wrong search poses (0.165-0.178; one at 0.025 is the slack gate's;
+  // how it was chosen: docs/results.md).
   double max_loose_free_space = 0.1;
   // An ICP pose whose inliers leave a direction almost unconstrained (IcpResult::
   // weakest_constraint below this: a corridor, a pole beside one wall) is refused: ICP slides

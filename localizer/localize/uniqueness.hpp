@@ -1,7 +1,7 @@
 #pragma once
-// What the uniqueness test of the voting's poses and that of the fallback's share
-// (UniquenessConfig, localizer_config.hpp): which places may rival an accepted pose, when two
-// poses are distinct, and the refusal.
+// The parts of the uniqueness test (UniquenessConfig, localizer_config.hpp) that the voting's
+// poses and the fallback's share: which places may rival an accepted pose, when two poses are
+// distinct, and the refusal.
 #include <cstddef>
 
 #include <Eigen/Geometry>
