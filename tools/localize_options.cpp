@@ -61,9 +61,10 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
       ->check(range(workflow::knobs::kTimeBudgetMs))
       ->capture_default_str();
   cmd.add_option("--competitors", o.config.uniqueness.competitors,
-                 "Uniqueness: the voter's next best places also verified after a pose is "
-                 "accepted; one that accepts the scan more than 3 m / 15 deg away makes it "
-                 "ambiguous (refused); 0 = no test")
+                 "Uniqueness: after a pose is accepted, this many more places over 10 m away "
+                 "are verified too (the voter's next best; for a pose of the dense fallback or "
+                 "search, the next places it goes through, the same way); one that accepts the "
+                 "scan more than 3 m / 15 deg away makes it ambiguous (refused); 0 = no test")
       ->check(int_range(workflow::knobs::kCompetitors))
       ->capture_default_str();
   cmd.add_flag("--search-every-scan,!--no-search-every-scan", o.config.search_every_scan,
