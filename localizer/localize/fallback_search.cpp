@@ -105,13 +105,9 @@ bool FallbackSearch::has_rival(
     if (!may_rival(db_, tried[i].place, accepted_at, u)) continue;
     if (budget.expired(r.budget_exhausted)) return true;  // unchecked: no pose
     ++checked;
-    LocalizeResult trial = r;
-    trial.success = false;
-    const bool fit = fits(tried[i], trial);
-    r.candidates_tried = trial.candidates_tried;
-    r.time_ms = trial.time_ms;
-    r.refused = trial.refused;
-    if (fit && distinct_poses(r.T_map_base, trial.T_map_base, u)) return true;
+    if (rival_fits_elsewhere(r, u, [&](LocalizeResult& trial) { return fits(tried[i], trial); })) {
+      return true;
+    }
   }
   return false;
 }
@@ -197,6 +193,14 @@ void FallbackSearch::run(const PreparedCloud& scan, const LocalizerConfig& confi
   if (searches > 0) level_for_search(scan);
   const Acceptance search_acceptance =
       keypoint_poor ? fallback_gate(config) : Acceptance{search_accept_residual_m2_, false};
+  // One place verified densely / searched into a result (the fallback's step, and its rivals').
+  const auto dense_fits = [&](const PlaceScore& place, LocalizeResult& into) {
+    return verifier.verify_against(place, dense_shot_, dense_positions_, /*from_place=*/true,
+                                   fallback_gate(config), config, pool, into);
+  };
+  const auto search_fits = [&](const PlaceScore& place, LocalizeResult& into) {
+    return search_place(place, scan, config, search_acceptance, verifier, budget, pool, into);
+  };
   std::size_t densed = 0, searched = 0;
   for (const bool first : {true, false}) {
     const auto round_end = [first](std::size_t all, int first_round) {
@@ -204,10 +208,6 @@ void FallbackSearch::run(const PreparedCloud& scan, const LocalizerConfig& confi
     };
     for (const std::size_t end = round_end(dense_places, dense.first_dense);
          densed < end && !budget.expired(r.budget_exhausted); ++densed) {
-      const auto dense_fits = [&](const PlaceScore& place, LocalizeResult& into) {
-        return verifier.verify_against(place, dense_shot_, dense_positions_, /*from_place=*/true,
-                                       fallback_gate(config), config, pool, into);
-      };
       if (dense_fits(tried[densed], r)) {
         r.dense_fallback = true;
         if (has_rival(densed, tried, config.uniqueness, budget, r, dense_fits)) {
@@ -218,9 +218,6 @@ void FallbackSearch::run(const PreparedCloud& scan, const LocalizerConfig& confi
     }
     for (const std::size_t end = round_end(searches, dense.first_searches);
          searched < end && !budget.expired(r.budget_exhausted); ++searched) {
-      const auto search_fits = [&](const PlaceScore& place, LocalizeResult& into) {
-        return search_place(place, scan, config, search_acceptance, verifier, budget, pool, into);
-      };
       if (search_fits(tried[searched], r)) {
         r.searched = true;
         r.dense_fallback = keypoint_poor;

@@ -124,8 +124,7 @@ struct Localizer::State {
   }
 
   // UniquenessConfig: whether one of the voter's next best untried places accepts the scan at
-  // a pose distinct from r's accepted one. Verifies into a copy of r; r keeps the counts and
-  // times of the extra verifications.
+  // a pose distinct from r's accepted one (rival_fits_elsewhere).
   bool has_rival(const PlaceScore& accepted, const LocalizerConfig& config,
                  platform::WorkerPool& pool, LocalizeResult& r) {
     const UniquenessConfig& u = config.uniqueness;
@@ -142,13 +141,11 @@ struct Localizer::State {
         return true;  // unchecked: no pose, not an unproven one
       if (rival.place == accepted.place || !may_rival(db, rival.place, at, u)) continue;
       ++checked;
-      LocalizeResult trial = r;
-      trial.success = false;
-      const bool fits = verifier.verify(rival, config, pool, trial, /*probe_first=*/true);
-      r.candidates_tried = trial.candidates_tried;
-      r.time_ms = trial.time_ms;
-      r.refused = trial.refused;
-      if (fits && distinct_poses(r.T_map_base, trial.T_map_base, u)) return true;
+      if (rival_fits_elsewhere(r, u, [&](LocalizeResult& trial) {
+            return verifier.verify(rival, config, pool, trial, /*probe_first=*/true);
+          })) {
+        return true;
+      }
     }
     return false;
   }

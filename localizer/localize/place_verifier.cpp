@@ -26,20 +26,14 @@ void copy_rows(const DescriptorSectionView& section, uint64_t first, uint64_t co
   }
 }
 
-// LocalizerConfig::max_slack in m^2 of residual per unit of weakest constraint: times the map's
-// stored fit level (0 without one, or with a max_slack of 0: no test).
-double slack_gate(const PlaceDbView& db, const LocalizerConfig& c) {
-  if (c.max_slack <= 0.0) return 0.0;
+// A gate given in units of the map's stored fit level, in m^2: `setting` times the level (0
+// without one, or with a setting of 0: no test). LocalizerConfig::max_slack gives m^2 of
+// residual per unit of weakest constraint, max_loose_free_space m^2 of residual times the
+// free-space share.
+double times_fit_level(const PlaceDbView& db, double setting) {
+  if (setting <= 0.0) return 0.0;
   const std::optional<double> level = stored_fit_residual_m2(db);
-  return level && *level > 0.0 ? c.max_slack * *level : 0.0;
-}
-
-// LocalizerConfig::max_loose_free_space in m^2 of residual times the free-space share: times
-// the map's stored fit level (0 without one, or with a setting of 0: no test).
-double loose_free_space_gate(const PlaceDbView& db, const LocalizerConfig& c) {
-  if (c.max_loose_free_space <= 0.0) return 0.0;
-  const std::optional<double> level = stored_fit_residual_m2(db);
-  return level && *level > 0.0 ? c.max_loose_free_space * *level : 0.0;
+  return level && *level > 0.0 ? setting * *level : 0.0;
 }
 
 }  // namespace
@@ -64,9 +58,9 @@ PlaceVerifier::PlaceVerifier(const PlaceDbView& db, const DescriptorSectionView&
       probe_points_(static_cast<std::size_t>(std::max(config.dense_fallback.probe_points, 1))),
       free_space_(config.free_space),
       max_free_space_violation_(config.max_free_space_violation),
-      max_free_space_per_level_(loose_free_space_gate(db, config)),
+      max_free_space_per_level_(times_fit_level(db, config.max_loose_free_space)),
       min_weakest_constraint_(config.min_weakest_constraint),
-      max_residual_per_constraint_m2_(slack_gate(db, config)) {}
+      max_residual_per_constraint_m2_(times_fit_level(db, config.max_slack)) {}
 
 void PlaceVerifier::set_scan(const PreparedCloud& scan, const Eigen::Vector3f& viewpoint) {
   scan_ = &scan;

@@ -22,6 +22,19 @@ namespace ishot::localizer {
 [[nodiscard]] bool distinct_poses(const Eigen::Isometry3d& accepted, const Eigen::Isometry3d& rival,
                                   const UniquenessConfig& u);
 
+// One rival verified into a copy of r by `fits` (bool(LocalizeResult&)); r keeps the counts and
+// times of that step. True when the rival accepts the scan at a pose distinct from r's.
+template <class Fits>
+bool rival_fits_elsewhere(LocalizeResult& r, const UniquenessConfig& u, Fits&& fits) {
+  LocalizeResult trial = r;
+  trial.success = false;
+  const bool fit = fits(trial);
+  r.candidates_tried = trial.candidates_tried;
+  r.time_ms = trial.time_ms;
+  r.refused = trial.refused;
+  return fit && distinct_poses(r.T_map_base, trial.T_map_base, u);
+}
+
 // r refused because a rival fits too (or its check was cut short by the budget): no pose, the
 // status says which.
 void refuse_as_ambiguous(LocalizeResult& r) noexcept;

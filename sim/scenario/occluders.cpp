@@ -5,9 +5,23 @@
 #include <cmath>
 #include <limits>
 
+#include "sim/sensor/hash_random.hpp"
+#include "sim/world/material.hpp"
+
 namespace ishot::sim {
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
+}
+
+Occluder standing_person(const Eigen::Vector3d& base_m, uint64_t height_key,
+                         uint64_t reflectivity_key) noexcept {
+  Occluder o;
+  o.shape = Occluder::Shape::kVerticalCylinder;
+  o.base_m = base_m;
+  o.size_m = {0.45, 0.45, uniform(height_key, 1.6, 1.9)};
+  o.reflectivity = static_cast<float>(uniform(reflectivity_key, 0.15, 0.6));
+  o.material = static_cast<uint8_t>(Material::kCount);  // not a world material
+  return o;
 }
 
 OccludedScene::OccludedScene(const Scene& base, std::vector<Occluder> occluders)

@@ -19,6 +19,11 @@ struct Occluder {
   uint8_t material = 0;
 };
 
+// A person standing at base_m (on the ground): 0.45 m across, 1.6-1.9 m tall, clothing of
+// reflectivity 0.15-0.6, the height and the clothing drawn from their keys.
+[[nodiscard]] Occluder standing_person(const Eigen::Vector3d& base_m, uint64_t height_key,
+                                       uint64_t reflectivity_key) noexcept;
+
 class OccludedScene final : public Scene {
  public:
   OccludedScene(const Scene& base, std::vector<Occluder> occluders);

@@ -13,6 +13,9 @@
 #include <memory>
 #include <numbers>
 #include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "config/intensity_lut_yaml.hpp"
 #include "config/mount_yaml.hpp"
@@ -206,24 +209,37 @@ std::vector<Occluder> place_occluders(const World& world, const Vector2d& at,
     const double bearing = uniform(hash_key(k, 1), -kPi, kPi);
     const double distance = uniform(hash_key(k, 2), 1.2, 3.5);
     const Vector2d p = at + distance * Vector2d(std::cos(bearing), std::sin(bearing));
-    Occluder o;
-    const bool person = uniform01(hash_key(k, 3)) < 0.6;
-    if (person) {  // a standing person: 0.45 m across, 1.6-1.9 m tall, clothing 0.15-0.6
-      o.shape = Occluder::Shape::kVerticalCylinder;
-      o.size_m = {0.45, 0.45, uniform(hash_key(k, 4), 1.6, 1.9)};
-      o.reflectivity = static_cast<float>(uniform(hash_key(k, 5), 0.15, 0.6));
-    } else {  // an industrial item: crate or pallet stack, 0.8-1.6 m, wood/plastic 0.25-0.5
-      o.shape = Occluder::Shape::kBox;
-      o.size_m = {uniform(hash_key(k, 4), 0.8, 1.6), uniform(hash_key(k, 6), 0.8, 1.2),
-                  uniform(hash_key(k, 7), 0.8, 1.6)};
-      o.yaw_rad = uniform(hash_key(k, 8), -kPi, kPi);
-      o.reflectivity = static_cast<float>(uniform(hash_key(k, 5), 0.25, 0.5));
+    const Eigen::Vector3d base(p.x(), p.y(), world.ground_height_m(p.x(), p.y()));
+    if (uniform01(hash_key(k, 3)) < 0.6) {
+      out.push_back(standing_person(base, hash_key(k, 4), hash_key(k, 5)));
+      continue;
     }
+    Occluder o;  // an industrial item: crate or pallet stack, 0.8-1.6 m, wood/plastic 0.25-0.5
+    o.shape = Occluder::Shape::kBox;
+    o.size_m = {uniform(hash_key(k, 4), 0.8, 1.6), uniform(hash_key(k, 6), 0.8, 1.2),
+                uniform(hash_key(k, 7), 0.8, 1.6)};
+    o.yaw_rad = uniform(hash_key(k, 8), -kPi, kPi);
+    o.reflectivity = static_cast<float>(uniform(hash_key(k, 5), 0.25, 0.5));
     o.material = static_cast<uint8_t>(Material::kCount);  // not a world material
-    o.base_m = Eigen::Vector3d(p.x(), p.y(), world.ground_height_m(p.x(), p.y()));
+    o.base_m = base;
     out.push_back(o);
   }
   return out;
+}
+
+// The scan sets a scenario writes, in order: the paper's four always (their folders even when
+// empty), offroute and changed only when they have scans.
+std::vector<std::pair<std::string, const ScanSetConfig*>> written_sets(const ScenarioConfig& c) {
+  std::vector<std::pair<std::string, const ScanSetConfig*>> sets{
+      {"train", &c.train}, {"gator", &c.gator}, {"pole", &c.pole}, {"occlusion", &c.occlusion}};
+  if (c.offroute.scans > 0) sets.emplace_back("offroute", &c.offroute);
+  if (c.changed.scans > 0) sets.emplace_back("changed", &c.changed);
+  return sets;
+}
+
+// A set's folder: train/ beside the test sets' test/<name>/.
+std::filesystem::path set_dir(const std::filesystem::path& out, const std::string& set) {
+  return set == "train" ? out / "train" : out / "test" / set;
 }
 
 void write_ground_truth(const std::filesystem::path& path, const std::vector<Scan>& scans) {
@@ -314,12 +330,7 @@ void write_scenario_yaml(const std::filesystem::path& path, const ScenarioConfig
     e << YAML::Key << "clearance_m" << YAML::Value << s.clearance_m << YAML::EndMap;
   };
   e << YAML::Key << "sets" << YAML::Value << YAML::BeginMap;
-  set("train", c.train);
-  set("gator", c.gator);
-  set("pole", c.pole);
-  set("occlusion", c.occlusion);
-  if (c.offroute.scans > 0) set("offroute", c.offroute);
-  if (c.changed.scans > 0) set("changed", c.changed);
+  for (const auto& [name, config] : written_sets(c)) set(name.c_str(), *config);
   e << YAML::EndMap;
   e << YAML::Key << "calibration_drive_s" << YAML::Value << c.calibration_drive_s << YAML::Key
     << "scan_duration_s" << YAML::Value << c.scan_duration_s << YAML::Key << "pole_height_m"
@@ -403,12 +414,12 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   auto say = [&](const std::string& line) {
     if (progress) progress(line);
   };
-  for (const char* dir :
-       {"map", "calibration", "train", "test/gator", "test/pole", "test/occlusion", "truth"}) {
+  for (const char* dir : {"map", "calibration", "truth"}) {
     std::filesystem::create_directories(out / dir);
   }
-  if (c.offroute.scans > 0) std::filesystem::create_directories(out / "test/offroute");
-  if (c.changed.scans > 0) std::filesystem::create_directories(out / "test/changed");
+  for (const auto& [name, config] : written_sets(c)) {
+    std::filesystem::create_directories(set_dir(out, name));
+  }
   say("generating the world (" + std::to_string(static_cast<int>(c.world.size_x_m)) + " m x " +
       std::to_string(static_cast<int>(c.world.size_y_m)) + " m, seed " + std::to_string(c.seed) +
       ")");
@@ -488,11 +499,11 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   const auto scan_ns = static_cast<int64_t>(c.scan_duration_s * 1e9);
   for (std::size_t i = 0; i < scans.size(); ++i) {
     const Scan& s = scans[i];
-    char name[96];
-    std::snprintf(name, sizeof(name), "%s%s/scan_%03d.pcap", s.set == "train" ? "" : "test/",
-                  s.set.c_str(), s.index);
+    char file[32];
+    std::snprintf(file, sizeof(file), "scan_%03d.pcap", s.index);
     const int64_t t0 = c.epoch_ns + (40'000 + 60 * static_cast<int64_t>(i)) * kNsPerS;
-    auto job = make_job(name, Trajectory::constant(s.T_world_base), t0, scan_ns, hash_key(0x5C, i));
+    auto job = make_job((set_dir({}, s.set) / file).string(), Trajectory::constant(s.T_world_base),
+                        t0, scan_ns, hash_key(0x5C, i));
     if (s.set == "pole") {
       job->recording.mount.base_mount_translation_m = {0.0, 0.0, s.sensor_height_m};
     }
@@ -551,17 +562,14 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   write_mount_yaml(out / "map" / "mount.yaml", jobs[0]->summary.mount);
   write_tum(out / "calibration" / "trajectory.tum", calibration_trajectory);
   write_mount_yaml(out / "calibration" / "mount.yaml", jobs[1]->summary.mount);
-  for (const char* set : {"train", "gator", "pole", "occlusion", "offroute", "changed"}) {
-    if (std::string(set) == "offroute" && c.offroute.scans == 0) continue;
-    if (std::string(set) == "changed" && c.changed.scans == 0) continue;
+  for (const auto& [set, config] : written_sets(c)) {
     std::vector<Scan> members;
-    const std::filesystem::path dir =
-        std::string(set) == "train" ? out / "train" : out / "test" / set;
+    const std::filesystem::path dir = set_dir(out, set);
     for (std::size_t i = 0; i < scans.size(); ++i) {
       if (scans[i].set != set) continue;
       members.push_back(scans[i]);
       const RecordingSummary& summary = jobs[2 + i]->summary;
-      if (std::string(set) == "pole") {  // the height varies per scan: one mount file each
+      if (set == "pole") {  // the height varies per scan: one mount file each
         char name[64];
         std::snprintf(name, sizeof(name), "scan_%03d.mount.yaml", scans[i].index);
         write_mount_yaml(dir / name, summary.mount);

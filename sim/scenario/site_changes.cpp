@@ -180,20 +180,15 @@ SiteChanges draw_site_changes(const World& world, const Eigen::Vector2d& at,
         box_occluder(world, p, uniform(hash_key(k, 7), -kPi, kPi), size, m, hash_key(k, 8)));
     ++out.new_objects;
   }
-  // People standing about: 0.45 m across, 1.6-1.9 m tall, clothing 0.15-0.6.
+  // People standing about.
   const int people = c.people_min + static_cast<int>(uniform01(hash_key(key, 4)) *
                                                      (c.people_max - c.people_min + 1));
   for (int i = 0; i < std::min(people, c.people_max); ++i) {
     const uint64_t k = hash_key(key, 5, static_cast<uint64_t>(i));
     Eigen::Vector2d p;
     if (!free_spot(world, at, at, 3.0, 15.0, 0.3, hash_key(k, 1), p)) continue;
-    Occluder o;
-    o.shape = Occluder::Shape::kVerticalCylinder;
-    o.base_m = {p.x(), p.y(), world.ground_height_m(p.x(), p.y())};
-    o.size_m = {0.45, 0.45, uniform(hash_key(k, 2), 1.6, 1.9)};
-    o.reflectivity = static_cast<float>(uniform(hash_key(k, 3), 0.15, 0.6));
-    o.material = static_cast<uint8_t>(Material::kCount);  // not a world material
-    out.added.push_back(o);
+    out.added.push_back(standing_person({p.x(), p.y(), world.ground_height_m(p.x(), p.y())},
+                                        hash_key(k, 2), hash_key(k, 3)));
     ++out.people;
   }
   return out;
