@@ -138,7 +138,7 @@ bool FallbackSearch::search_place(const PlaceScore& candidate, const PreparedClo
   }
   const bool level = level_scan_.empty();
   search_.run(level ? scan.voxels : level_scan_, level ? scan.normals : level_normals_,
-              centre_target_, centre_normals_, {0.0, 0.0}, search_poses_);
+              centre_target_, centre_normals_, {0.0, 0.0}, search_poses_, &pool);
   r.time_ms.verify += ms_since(t);
   if (search_poses_.empty()) {
     ++r.refused.no_start;

@@ -1,10 +1,14 @@
 #include "localizer/verify/correlative_search.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <numbers>
+#include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <Eigen/Geometry>
 
@@ -24,6 +28,44 @@ bool is_structure(const Normals& n, std::size_t i, float max_abs_nz) {
   return n.valid[i] != 0 && std::abs(n.nz[i]) < max_abs_nz;
 }
 
+// The translations of one grid row are added kLanes at a time: 16 grid bytes widened to 16
+// 16-bit sums (a score is at most 2 x max_scan_points <= 65,534). GCC and Clang vector types,
+// so any target gets its widest integer vectors (SSE2 on baseline x86-64) with one source.
+constexpr std::size_t kLanes = 16;
+using Bytes = uint8_t __attribute__((vector_size(kLanes)));
+using Sums = uint16_t __attribute__((vector_size(2 * kLanes)));
+constexpr int kMaxVectors = 13;  // (2 x 100 + 1) translations a row, at most (the config's bound)
+
+std::size_t padded(std::size_t w) { return (w + kLanes - 1) / kLanes * kLanes; }
+
+// scores[row * stride + x] for x < stride (only x < 2K + 1 are translations; the rest sum what
+// lies beyond the window and are not read) = the sum over `cells` of grid[cell + (row - K) * n +
+// x - K]. One row's sums stay in registers while every point adds to them.
+template <int V>
+void score_rows(const uint8_t* grid, int n, int K, std::span<const int32_t> cells,
+                uint16_t* scores) {
+  constexpr std::size_t stride = V * kLanes;
+  for (int ky = -K; ky <= K; ++ky) {
+    Sums acc[V] = {};
+    const std::ptrdiff_t shift = static_cast<std::ptrdiff_t>(ky) * n - K;
+    for (const int32_t base : cells) {
+      const uint8_t* row = grid + base + shift;
+      for (int v = 0; v < V; ++v) {
+        Bytes b;
+        std::memcpy(&b, row + v * kLanes, sizeof b);
+        acc[v] += __builtin_convertvector(b, Sums);
+      }
+    }
+    std::memcpy(scores + static_cast<std::size_t>(ky + K) * stride, acc, sizeof acc);
+  }
+}
+
+template <int... V>
+constexpr auto make_score_table(std::integer_sequence<int, V...>) {
+  return std::array{&score_rows<V + 1>...};
+}
+constexpr auto kScoreRows = make_score_table(std::make_integer_sequence<int, kMaxVectors>{});
+
 }  // namespace
 
 CorrelativeSearch::CorrelativeSearch(const CorrelativeSearchConfig& config) : config_(config) {
@@ -35,7 +77,8 @@ CorrelativeSearch::CorrelativeSearch(const CorrelativeSearchConfig& config) : co
           "yaw_step_deg must be in (0, 180]");
   require(c.max_abs_normal_z > 0.0f && c.max_abs_normal_z <= 1.0f,
           "max_abs_normal_z must be in (0, 1]");
-  require(c.max_scan_points >= 1, "max_scan_points must be >= 1");
+  require(c.max_scan_points >= 1 && c.max_scan_points <= 32767,
+          "max_scan_points must be in [1, 32767]");
   require(c.min_scan_points >= 1 && c.min_scan_points <= c.max_scan_points,
           "min_scan_points must be in [1, max_scan_points]");
   require(c.hypotheses >= 1, "hypotheses must be >= 1");
@@ -46,7 +89,7 @@ CorrelativeSearch::CorrelativeSearch(const CorrelativeSearchConfig& config) : co
 
 void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, const Cloud& place,
                             const Normals& place_normals, const Eigen::Vector2d& centre_m,
-                            std::vector<SearchPose>& out) {
+                            std::vector<SearchPose>& out, platform::WorkerPool* pool) {
   if (scan_normals.size() != scan.size() || scan_normals.valid.size() != scan.size() ||
       place_normals.size() != place.size() || place_normals.valid.size() != place.size()) {
     throw std::invalid_argument("CorrelativeSearch::run: normals do not match their clouds");
@@ -94,7 +137,7 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
     any = true;
   }
   if (!any) return;
-  grid_.assign(cells, 0);
+  grid_.assign(cells + kLanes, 0);  // the last row's last vector reads up to kLanes - 1 past it
   for (int y = 1; y + 1 < n; ++y) {
     for (int x = 1; x + 1 < n; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * n + x;
@@ -110,53 +153,40 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
     }
   }
 
-  // Every yaw: each point's cell at the centre, then all (2K + 1)^2 translations at once, a
-  // contiguous run of the grid per point and row (vectorises).
-  const int w = 2 * K + 1;
+  // Every yaw (split over the workers): its best translations into its own slots of best_, so
+  // the result does not depend on the schedule.
   const int yaws = static_cast<int>(std::ceil(360.0 / c.yaw_step_deg - 1e-9));
-  const double step_rad = c.yaw_step_deg * std::numbers::pi / 180.0;
-  scores_.resize(static_cast<std::size_t>(w) * w);
-  cells_.resize(points_.size());
-  best_.clear();
-  for (int k = 0; k < yaws; ++k) {
-    const double co = std::cos(k * step_rad), si = std::sin(k * step_rad);
-    for (std::size_t i = 0; i < points_.size(); ++i) {
-      const double u = co * points_[i].x() - si * points_[i].y() + centre_m.x() - ox;
-      const double v = si * points_[i].x() + co * points_[i].y() + centre_m.y() - oy;
-      cells_[i] = static_cast<int32_t>(std::floor(v / c.cell_m)) * n +
-                  static_cast<int32_t>(std::floor(u / c.cell_m));
+  const int workers = pool != nullptr ? pool->size() : 1;
+  if (scratch_.size() < static_cast<std::size_t>(workers)) scratch_.resize(workers);
+  const std::size_t w = 2 * static_cast<std::size_t>(K) + 1;
+  for (Scratch& s : scratch_) {
+    s.scores.resize(w * padded(w));
+    s.cells.resize(points_.size());
+  }
+  best_.assign(static_cast<std::size_t>(yaws) * static_cast<std::size_t>(c.hypotheses),
+               YawBest{0, 0, 0, 0});
+  auto run_yaws = [&](std::size_t begin, std::size_t end, int worker) {
+    for (std::size_t k = begin; k < end; ++k) {
+      search_yaw(static_cast<int>(k), n, ox, oy, centre_m, scratch_[worker]);
     }
-    std::fill(scores_.begin(), scores_.end(), 0u);
-    for (const int32_t base : cells_) {
-      for (int ky = -K; ky <= K; ++ky) {
-        const uint8_t* row = grid_.data() + base + ky * n - K;
-        uint32_t* acc = scores_.data() + static_cast<std::size_t>(ky + K) * w;
-        for (int kx = 0; kx < w; ++kx) acc[kx] += row[kx];
-      }
-    }
-    // This yaw's best translations, each one's neighbourhood (distinct_m) cleared before the next
-    // is taken: a wall scores a ridge along itself, and its peaks are different ICP starts.
-    const int clear = static_cast<int>(std::ceil(c.distinct_m / c.cell_m));
-    for (int h = 0; h < c.hypotheses; ++h) {
-      const auto top = std::max_element(scores_.begin(), scores_.end());  // first of a tie
-      if (*top == 0) break;
-      const int at = static_cast<int>(top - scores_.begin());
-      const int px = at % w, py = at / w;
-      best_.push_back({*top, k, px - K, py - K});
-      for (int y = std::max(0, py - clear); y <= std::min(w - 1, py + clear); ++y) {
-        for (int x = std::max(0, px - clear); x <= std::min(w - 1, px + clear); ++x) {
-          scores_[static_cast<std::size_t>(y) * w + x] = 0;
-        }
-      }
-    }
+  };
+  if (pool != nullptr && pool->size() > 1) {
+    pool->parallel_for(static_cast<std::size_t>(yaws), 4, run_yaws);
+  } else {
+    run_yaws(0, static_cast<std::size_t>(yaws), 0);
+  }
+  ranked_.clear();
+  for (const YawBest& b : best_) {
+    if (b.score > 0) ranked_.push_back(b);
   }
 
   // The best of those, each distinct from the ones taken before it.
-  std::stable_sort(best_.begin(), best_.end(),
+  std::stable_sort(ranked_.begin(), ranked_.end(),
                    [](const YawBest& a, const YawBest& b) { return a.score > b.score; });
   const double distinct_yaw = c.distinct_yaw_deg * std::numbers::pi / 180.0;
-  for (const YawBest& b : best_) {
-    if (b.score == 0 || out.size() >= static_cast<std::size_t>(c.hypotheses)) break;
+  const double step_rad = c.yaw_step_deg * std::numbers::pi / 180.0;
+  for (const YawBest& b : ranked_) {
+    if (out.size() >= static_cast<std::size_t>(c.hypotheses)) break;
     SearchPose p{centre_m.x() + b.kx * static_cast<double>(c.cell_m),
                  centre_m.y() + b.ky * static_cast<double>(c.cell_m), b.yaw * step_rad, b.score};
     const bool distinct = std::all_of(out.begin(), out.end(), [&](const SearchPose& q) {
@@ -164,6 +194,49 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
       return dyaw >= distinct_yaw || std::hypot(p.x_m - q.x_m, p.y_m - q.y_m) >= c.distinct_m;
     });
     if (distinct) out.push_back(p);
+  }
+}
+
+// Yaw k: each point's cell at the centre, every translation's score (score_rows), then this
+// yaw's best translations into best_[k * hypotheses ...], each one's neighbourhood (distinct_m)
+// cleared before the next is taken: a wall scores a ridge along itself, and its peaks are
+// different ICP starts. Ties go to the first in row-major order.
+void CorrelativeSearch::search_yaw(int k, int n, double ox, double oy,
+                                   const Eigen::Vector2d& centre_m, Scratch& s) {
+  const CorrelativeSearchConfig& c = config_;
+  const int K = static_cast<int>(std::floor(c.window_m / c.cell_m));
+  const int w = 2 * K + 1;
+  const std::size_t stride = padded(static_cast<std::size_t>(w));
+  const double step_rad = c.yaw_step_deg * std::numbers::pi / 180.0;
+  const double co = std::cos(k * step_rad), si = std::sin(k * step_rad);
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const double u = co * points_[i].x() - si * points_[i].y() + centre_m.x() - ox;
+    const double v = si * points_[i].x() + co * points_[i].y() + centre_m.y() - oy;
+    s.cells[i] = static_cast<int32_t>(std::floor(v / c.cell_m)) * n +
+                 static_cast<int32_t>(std::floor(u / c.cell_m));
+  }
+  kScoreRows[stride / kLanes - 1](grid_.data(), n, K, s.cells, s.scores.data());
+  const int clear = static_cast<int>(std::ceil(c.distinct_m / c.cell_m));
+  YawBest* slots = best_.data() + static_cast<std::size_t>(k) * c.hypotheses;
+  for (int h = 0; h < c.hypotheses; ++h) {
+    uint16_t top = 0;
+    int px = 0, py = 0;
+    for (int y = 0; y < w; ++y) {
+      const uint16_t* row = s.scores.data() + static_cast<std::size_t>(y) * stride;
+      for (int x = 0; x < w; ++x) {
+        if (row[x] > top) {
+          top = row[x];
+          px = x;
+          py = y;
+        }
+      }
+    }
+    if (top == 0) break;
+    slots[h] = {top, k, px - K, py - K};
+    for (int y = std::max(0, py - clear); y <= std::min(w - 1, py + clear); ++y) {
+      uint16_t* row = s.scores.data() + static_cast<std::size_t>(y) * stride;
+      std::fill(row + std::max(0, px - clear), row + std::min(w - 1, px + clear) + 1, 0);
+    }
   }
 }
 

@@ -16,15 +16,17 @@
 // with z up too (the caller's: the localizer uses the place's centre pose); the poses are x, y
 // [m] and yaw [rad] of the base in that frame.
 // Work: yaws x (2 window / cell + 1)^2 x max_scan_points byte additions (120 x 2,401 x 160 = 46 M
-// by default); the grid covers the window plus the farthest scan point used. Allocation: the
-// grid and scratch grow to the largest search seen, then are reused. Deterministic: integer
-// scores, ties to the lower yaw and translation.
+// by default), 16 translations per vector addition, the yaws split over the caller's workers;
+// the grid covers the window plus the farthest scan point used. Allocation: the grid and scratch
+// grow to the largest search seen, then are reused. Deterministic and independent of the
+// workers: integer scores, ties to the lower yaw and translation.
 #include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "localizer/features/cloud.hpp"
+#include "platform/worker_pool.hpp"
 
 namespace ishot::localizer {
 
@@ -33,7 +35,7 @@ struct CorrelativeSearchConfig {
   float window_m = 12.0f;          // translations within +-window_m of the centre, per axis
   float yaw_step_deg = 3.0f;       // yaws 0, step, ... < 360
   float max_abs_normal_z = 0.5f;   // |n_z| below this = vertical structure (60 deg from up)
-  int max_scan_points = 160;       // structure points used, evenly by index (every k-th)
+  int max_scan_points = 160;       // structure points used, evenly by index (<= 32767)
   int min_scan_points = 20;        // fewer structure points: no pose (nothing to correlate)
   int hypotheses = 4;              // best distinct poses returned
   float distinct_yaw_deg = 10.0f;  // a hypothesis differs from a better one by this yaw ...
@@ -57,11 +59,12 @@ class CorrelativeSearch {
   explicit CorrelativeSearch(const CorrelativeSearchConfig& config = {});  // throws on bad field
 
   // Up to config.hypotheses poses into `out`, best first; none when the scan has fewer than
-  // min_scan_points structure points or the place none. Throws std::invalid_argument when the
-  // normals do not match their clouds.
+  // min_scan_points structure points or the place none. The yaws are split over `pool`'s
+  // workers when one is given (the same poses either way). Throws std::invalid_argument when
+  // the normals do not match their clouds.
   void run(const Cloud& scan, const Normals& scan_normals, const Cloud& place,
            const Normals& place_normals, const Eigen::Vector2d& centre_m,
-           std::vector<SearchPose>& out);
+           std::vector<SearchPose>& out, platform::WorkerPool* pool = nullptr);
 
   [[nodiscard]] const CorrelativeSearchConfig& config() const noexcept { return config_; }
 
@@ -70,13 +73,19 @@ class CorrelativeSearch {
     uint32_t score;
     int yaw, kx, ky;
   };
+  struct Scratch {                 // one worker's
+    std::vector<uint16_t> scores;  // one yaw's scores, 2K + 1 rows of a padded stride
+    std::vector<int32_t> cells;    // one yaw's base cell index per point
+  };
+  void search_yaw(int k, int n, double ox, double oy, const Eigen::Vector2d& centre_m, Scratch& s);
+
   CorrelativeSearchConfig config_;
   std::vector<Eigen::Vector2f> points_;  // the scan's structure points used (base frame)
-  std::vector<uint8_t> grid_;            // the place's smoothed occupancy, row-major
+  std::vector<uint8_t> grid_;  // the place's smoothed occupancy, row-major, + a vector of slack
   std::vector<uint8_t> occupied_;
-  std::vector<uint32_t> scores_;  // one yaw's scores, (2K + 1)^2 translations
-  std::vector<int32_t> cells_;    // one yaw's base cell index per point
-  std::vector<YawBest> best_;     // up to `hypotheses` per yaw
+  std::vector<Scratch> scratch_;
+  std::vector<YawBest> best_;    // `hypotheses` slots per yaw (score 0: empty), in yaw order
+  std::vector<YawBest> ranked_;  // the non-empty ones, best first
 };
 
 }  // namespace ishot::localizer

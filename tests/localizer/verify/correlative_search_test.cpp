@@ -2,12 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <stdexcept>
 #include <vector>
 
 #include <Eigen/Geometry>
+
+#include "platform/worker_pool.hpp"
 
 namespace ishot::localizer {
 namespace {
@@ -35,11 +39,11 @@ World make_yard() {
     for (float y = -20; y <= 20; y += 1.0f) w.add(x, y, 0.0f, 0, 0, 1);  // ground, coarser
   }
   for (float z = 0.5f; z <= 3.0f; z += 0.5f) {
-    for (float x = -25; x <= 25; x += kStep) w.add(x, 8.0f, z, 0, -1, 0);    // long wall
-    for (float y = 8; y >= 2; y -= kStep) w.add(25.0f, y, z, -1, 0, 0);      // its return
-    for (float y = -15; y <= 3; y += kStep) w.add(-22.0f, y, z, 1, 0, 0);    // west wall
-    for (const Eigen::Vector2f& pole : {Eigen::Vector2f(5, -6), Eigen::Vector2f(-9, -3),
-                                       Eigen::Vector2f(14, 1)}) {
+    for (float x = -25; x <= 25; x += kStep) w.add(x, 8.0f, z, 0, -1, 0);  // long wall
+    for (float y = 8; y >= 2; y -= kStep) w.add(25.0f, y, z, -1, 0, 0);    // its return
+    for (float y = -15; y <= 3; y += kStep) w.add(-22.0f, y, z, 1, 0, 0);  // west wall
+    for (const Eigen::Vector2f& pole :
+         {Eigen::Vector2f(5, -6), Eigen::Vector2f(-9, -3), Eigen::Vector2f(14, 1)}) {
       for (int a = 0; a < 8; ++a) {
         const float t = static_cast<float>(a) * std::numbers::pi_v<float> / 4.0f;
         w.add(pole.x() + 0.15f * std::cos(t), pole.y() + 0.15f * std::sin(t), z, std::cos(t),
@@ -101,6 +105,135 @@ TEST(CorrelativeSearch, FindsTheYawAndTranslationOfAScanInsideTheWindow) {
     EXPECT_EQ(again[i].y_m, out[i].y_m);
     EXPECT_EQ(again[i].yaw_rad, out[i].yaw_rad);
     EXPECT_EQ(again[i].score, out[i].score);
+  }
+}
+
+// The search written plainly (every yaw, every translation, every point, 32-bit sums, one
+// thread): what the vectorised, multi-worker search must give bit for bit.
+std::vector<SearchPose> plain_search(const CorrelativeSearchConfig& c, const World& scan,
+                                     const World& place, const Eigen::Vector2d& centre) {
+  const auto structure = [&](const Normals& n, std::size_t i) {
+    return n.valid[i] != 0 && std::abs(n.nz[i]) < c.max_abs_normal_z;
+  };
+  std::vector<std::size_t> used;
+  for (std::size_t i = 0; i < scan.points.size(); ++i) {
+    if (structure(scan.normals, i)) used.push_back(i);
+  }
+  std::vector<SearchPose> out;
+  if (used.size() < static_cast<std::size_t>(c.min_scan_points)) return out;
+  const std::size_t every = (used.size() + c.max_scan_points - 1) / c.max_scan_points;
+  std::vector<Eigen::Vector2f> pts;
+  double range = 0.0;
+  for (std::size_t k = 0; k < used.size(); k += every) {
+    pts.emplace_back(scan.points.x[used[k]], scan.points.y[used[k]]);
+    range = std::max(range, static_cast<double>(pts.back().norm()));
+  }
+  const int K = static_cast<int>(std::floor(c.window_m / c.cell_m));
+  const double half = c.window_m + range + 2.0 * c.cell_m;
+  const int n = static_cast<int>(std::ceil(2.0 * half / c.cell_m)) + 1;
+  const double ox = centre.x() - half, oy = centre.y() - half;
+  std::vector<int> occupied(static_cast<std::size_t>(n) * n, 0), grid(occupied.size(), 0);
+  for (std::size_t i = 0; i < place.points.size(); ++i) {
+    if (!structure(place.normals, i)) continue;
+    const double gx = std::floor((place.points.x[i] - ox) / c.cell_m);
+    const double gy = std::floor((place.points.y[i] - oy) / c.cell_m);
+    if (gx >= 0 && gy >= 0 && gx < n && gy < n)
+      occupied[static_cast<int>(gy) * n + static_cast<int>(gx)] = 1;
+  }
+  for (int y = 1; y + 1 < n; ++y) {
+    for (int x = 1; x + 1 < n; ++x) {
+      int near = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) near |= occupied[(y + dy) * n + x + dx];
+      }
+      grid[y * n + x] = occupied[y * n + x] != 0 ? 2 : near;
+    }
+  }
+  struct Best {
+    uint32_t score;
+    int yaw, kx, ky;
+  };
+  std::vector<Best> best;
+  const int w = 2 * K + 1;
+  const int yaws = static_cast<int>(std::ceil(360.0 / c.yaw_step_deg - 1e-9));
+  const double step = c.yaw_step_deg * std::numbers::pi / 180.0;
+  const int clear = static_cast<int>(std::ceil(c.distinct_m / c.cell_m));
+  for (int k = 0; k < yaws; ++k) {
+    std::vector<uint32_t> score(static_cast<std::size_t>(w) * w, 0);
+    for (const Eigen::Vector2f& p : pts) {
+      const double u = std::cos(k * step) * p.x() - std::sin(k * step) * p.y() + centre.x() - ox;
+      const double v = std::sin(k * step) * p.x() + std::cos(k * step) * p.y() + centre.y() - oy;
+      const int cx = static_cast<int>(std::floor(u / c.cell_m));
+      const int cy = static_cast<int>(std::floor(v / c.cell_m));
+      for (int ky = -K; ky <= K; ++ky) {
+        for (int kx = -K; kx <= K; ++kx)
+          score[(ky + K) * w + kx + K] += grid[(cy + ky) * n + cx + kx];
+      }
+    }
+    for (int h = 0; h < c.hypotheses; ++h) {
+      const auto top = std::max_element(score.begin(), score.end());
+      if (*top == 0) break;
+      const int at = static_cast<int>(top - score.begin());
+      best.push_back({*top, k, at % w - K, at / w - K});
+      for (int y = std::max(0, at / w - clear); y <= std::min(w - 1, at / w + clear); ++y) {
+        for (int x = std::max(0, at % w - clear); x <= std::min(w - 1, at % w + clear); ++x) {
+          score[y * w + x] = 0;
+        }
+      }
+    }
+  }
+  std::stable_sort(best.begin(), best.end(),
+                   [](const Best& a, const Best& b) { return a.score > b.score; });
+  for (const Best& b : best) {
+    if (out.size() >= static_cast<std::size_t>(c.hypotheses)) break;
+    const SearchPose p{centre.x() + b.kx * static_cast<double>(c.cell_m),
+                       centre.y() + b.ky * static_cast<double>(c.cell_m), b.yaw * step, b.score};
+    bool distinct = true;
+    for (const SearchPose& q : out) {
+      const double dyaw = std::abs(std::remainder(p.yaw_rad - q.yaw_rad, 2 * std::numbers::pi));
+      distinct = distinct && (dyaw >= c.distinct_yaw_deg * std::numbers::pi / 180.0 ||
+                              std::hypot(p.x_m - q.x_m, p.y_m - q.y_m) >= c.distinct_m);
+    }
+    if (distinct) out.push_back(p);
+  }
+  return out;
+}
+
+// Scans from several poses, window sizes (1 to 13 vectors of translations a row) and worker
+// counts: the poses equal the plain search's exactly.
+TEST(CorrelativeSearch, EqualsThePlainSearchForAnyWindowAndWorkers) {
+  const World yard = make_yard();
+  platform::ThreadFactory factory;
+  platform::WorkerPool two(factory, {.workers = 2});
+  platform::WorkerPool three(factory, {.workers = 3});
+  struct Case {
+    double x, y, yaw_deg;
+    float window_m, cell_m;
+    int hypotheses;
+  };
+  const Case cases[] = {{4.3, -3.1, 137.0, 12.0f, 0.5f, 4}, {-6.0, 2.0, -40.0, 3.0f, 0.5f, 6},
+                        {0.5, 0.2, 5.0, 0.0f, 0.5f, 2},     {10.0, -8.0, 250.0, 25.0f, 0.25f, 4},
+                        {-12.0, 5.0, 80.0, 50.0f, 0.5f, 3}, {2.0, 1.0, 300.0, 7.5f, 0.5f, 8}};
+  for (const Case& t : cases) {
+    CorrelativeSearchConfig config;
+    config.window_m = t.window_m;
+    config.cell_m = t.cell_m;
+    config.hypotheses = t.hypotheses;
+    const World scan = scan_of(yard, pose(t.x, t.y, t.yaw_deg), 30.0f);
+    const std::vector<SearchPose> expected = plain_search(config, scan, yard, {1.0, -0.5});
+    ASSERT_FALSE(expected.empty());
+    CorrelativeSearch search(config);
+    for (platform::WorkerPool* pool : {static_cast<platform::WorkerPool*>(nullptr), &two, &three}) {
+      std::vector<SearchPose> out;
+      search.run(scan.points, scan.normals, yard.points, yard.normals, {1.0, -0.5}, out, pool);
+      ASSERT_EQ(out.size(), expected.size()) << "window " << t.window_m;
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        EXPECT_EQ(out[i].x_m, expected[i].x_m) << "window " << t.window_m << " pose " << i;
+        EXPECT_EQ(out[i].y_m, expected[i].y_m) << "window " << t.window_m << " pose " << i;
+        EXPECT_EQ(out[i].yaw_rad, expected[i].yaw_rad) << "window " << t.window_m << " pose " << i;
+        EXPECT_EQ(out[i].score, expected[i].score) << "window " << t.window_m << " pose " << i;
+      }
+    }
   }
 }
 
@@ -170,6 +303,7 @@ TEST(CorrelativeSearch, RejectsBadConfigAndMismatchedNormals) {
   EXPECT_THROW(make([](auto& c) { c.yaw_step_deg = 0.0f; }), std::invalid_argument);
   EXPECT_THROW(make([](auto& c) { c.max_abs_normal_z = 0.0f; }), std::invalid_argument);
   EXPECT_THROW(make([](auto& c) { c.max_scan_points = 0; }), std::invalid_argument);
+  EXPECT_THROW(make([](auto& c) { c.max_scan_points = 40000; }), std::invalid_argument);
   EXPECT_THROW(make([](auto& c) { c.min_scan_points = 300; }), std::invalid_argument);
   EXPECT_THROW(make([](auto& c) { c.hypotheses = 0; }), std::invalid_argument);
   EXPECT_THROW(make([](auto& c) { c.distinct_m = -1.0f; }), std::invalid_argument);
