@@ -196,7 +196,7 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
           root, "localize",
           {"seed", "xi", "max_candidates", "rotations", "max_range_m", "dense_residual_m2",
            "max_free_space_violation", "min_weakest_constraint", "competitors", "search_every_scan",
-           "search_fit_ratio", "search_residual_m2", "time_budget_ms"})) {
+           "rest_of_map", "search_fit_ratio", "search_residual_m2", "time_budget_ms"})) {
     localizer::LocalizerConfig& l = c.localize.localizer;
     read(*s, "seed", l.seed);
     read(*s, "xi", c.localize.voter.xi);
@@ -208,6 +208,7 @@ VehicleConfig parse_unvalidated(const std::string& text, const std::string& sour
     read(*s, "min_weakest_constraint", l.min_weakest_constraint);
     read(*s, "competitors", l.uniqueness.competitors);
     read(*s, "search_every_scan", l.search_every_scan);
+    read(*s, "rest_of_map", l.dense_fallback.rest_of_map);
     read(*s, "search_fit_ratio", l.search_accept_fit_ratio);
     read(*s, "search_residual_m2", l.search_accept_residual_m2);
     read(*s, "time_budget_ms", l.time_budget_ms);

@@ -74,6 +74,7 @@ localize:
   competitors: 3         # rival places over 10 m away verified after an accepted pose; one that
                          # fits too makes the scan ambiguous (0..100; 0 = no test)
   search_every_scan: true  # the correlative search for every scan that fails its verifications
+  rest_of_map: true  # then every place not verified: verified, densely verified, searched
   search_fit_ratio: 5.0  # the search's ICP residual gate, at most this x the map's fit level
                          # (>= 0; 0 = search_residual_m2 alone)
   search_residual_m2: 0.03  # m^2: the search's ICP residual gate (> 0)

@@ -70,6 +70,11 @@ void add_localize_options(CLI::App& cmd, LocalizeOptions& o) {
   cmd.add_flag("--search-every-scan,!--no-search-every-scan", o.config.search_every_scan,
                "Give every scan that fails its verifications the correlative search (yaw x +-12 m "
                "around each verified place, both sides levelled by their ground); default on");
+  cmd.add_flag(
+      "--rest-of-map,!--no-rest-of-map", o.config.dense_fallback.rest_of_map,
+      "A scan that fails its verifications, dense fallback and search goes on to every place "
+      "it has not verified, in the voter's order: each verified, densely verified (under 60 "
+      "keypoints) and searched in turn; default on");
   cmd.add_option("--search-residual-m2", o.config.search_accept_residual_m2,
                  "ICP residual gate of that search's poses [m^2] (tightened by "
                  "--search-fit-ratio)")

@@ -172,28 +172,35 @@ bool FallbackSearch::search_place(const PlaceScore& candidate, const PreparedClo
 // first the dense verification of the first DenseFallbackConfig::first_dense places and the
 // search of the first first_searches, then both over the rest. The first round holds most of the
 // poses these find, and the dense pass over 120 places alone takes about a second
-// (docs/localization.md).
-void FallbackSearch::run(const PreparedCloud& scan, const LocalizerConfig& config,
-                         PlaceVerifier& verifier, ScanBudget& budget, platform::WorkerPool& pool,
-                         LocalizeResult& r) {
+// (docs/localization.md). Then the unverified places (rest_of_map), each through all three.
+void FallbackSearch::run(const PreparedCloud& scan, std::span<const PlaceScore> unverified,
+                         const LocalizerConfig& config, PlaceVerifier& verifier, ScanBudget& budget,
+                         platform::WorkerPool& pool, LocalizeResult& r) {
   const DenseFallbackConfig& dense = config.dense_fallback;
-  const std::vector<PlaceScore>& tried = verifier.tried();
+  // A copy: verifying a place appends it to verifier.tried().
+  order_.assign(verifier.tried().begin(), verifier.tried().end());
+  const std::size_t verified = order_.size();
+  if (dense.rest_of_map) order_.insert(order_.end(), unverified.begin(), unverified.end());
+  const bool rest = order_.size() > verified;
   const bool keypoint_poor =
       scan.keypoints.size() < static_cast<std::size_t>(std::max(dense.below_keypoints, 0));
-  const std::size_t dense_places = keypoint_poor ? tried.size() : 0;
+  const bool search = (keypoint_poor || config.search_every_scan) && dense.search_places > 0;
+  const std::size_t dense_places = keypoint_poor ? verified : 0;
   const std::size_t searches =
-      keypoint_poor || config.search_every_scan
-          ? std::min(tried.size(), static_cast<std::size_t>(dense.search_places))  // >= 0
-          : 0;
-  if (dense_places > 0 && !budget.expired(r.budget_exhausted)) {
+      search ? std::min(verified, static_cast<std::size_t>(dense.search_places)) : 0;
+  if (keypoint_poor && (dense_places > 0 || rest) && !budget.expired(r.budget_exhausted)) {
     const int64_t t = platform::monotonic_ns();
     describe_dense(scan, dense.spacing_m, pool);
     r.time_ms.verify += ms_since(t);
   }
-  if (searches > 0) level_for_search(scan);
+  if (searches > 0 || (search && rest)) level_for_search(scan);
   const Acceptance search_acceptance =
       keypoint_poor ? fallback_gate(config) : Acceptance{search_accept_residual_m2_, false};
-  // One place verified densely / searched into a result (the fallback's step, and its rivals').
+  // One place verified / verified densely / searched into a result (the fallback's steps, and
+  // their rivals').
+  const auto verify_fits = [&](const PlaceScore& place, LocalizeResult& into) {
+    return verifier.verify(place, config, pool, into, config.probe_first);
+  };
   const auto dense_fits = [&](const PlaceScore& place, LocalizeResult& into) {
     return verifier.verify_against(place, dense_shot_, dense_positions_, /*from_place=*/true,
                                    fallback_gate(config), config, pool, into);
@@ -201,31 +208,44 @@ void FallbackSearch::run(const PreparedCloud& scan, const LocalizerConfig& confi
   const auto search_fits = [&](const PlaceScore& place, LocalizeResult& into) {
     return search_place(place, scan, config, search_acceptance, verifier, budget, pool, into);
   };
-  std::size_t densed = 0, searched = 0;
+  // The pose accepted at order_[at] by `fits`, unless a later place fits the scan elsewhere.
+  const auto keep_unique = [&](std::size_t at, const auto& fits) {
+    if (has_rival(at, order_, config.uniqueness, budget, r, fits)) refuse_as_ambiguous(r);
+  };
+  const auto searched = [&] {
+    r.searched = true;
+    r.dense_fallback = keypoint_poor;
+  };
+  std::size_t densed = 0, searched_places = 0;
   for (const bool first : {true, false}) {
     const auto round_end = [first](std::size_t all, int first_round) {
       return first ? std::min(all, static_cast<std::size_t>(std::max(first_round, 0))) : all;
     };
     for (const std::size_t end = round_end(dense_places, dense.first_dense);
          densed < end && !budget.expired(r.budget_exhausted); ++densed) {
-      if (dense_fits(tried[densed], r)) {
+      if (dense_fits(order_[densed], r)) {
         r.dense_fallback = true;
-        if (has_rival(densed, tried, config.uniqueness, budget, r, dense_fits)) {
-          refuse_as_ambiguous(r);
-        }
-        return;
+        return keep_unique(densed, dense_fits);
       }
     }
     for (const std::size_t end = round_end(searches, dense.first_searches);
-         searched < end && !budget.expired(r.budget_exhausted); ++searched) {
-      if (search_fits(tried[searched], r)) {
-        r.searched = true;
-        r.dense_fallback = keypoint_poor;
-        if (has_rival(searched, tried, config.uniqueness, budget, r, search_fits)) {
-          refuse_as_ambiguous(r);
-        }
-        return;
+         searched_places < end && !budget.expired(r.budget_exhausted); ++searched_places) {
+      if (search_fits(order_[searched_places], r)) {
+        searched();
+        return keep_unique(searched_places, search_fits);
       }
+    }
+  }
+  for (std::size_t at = verified; at < order_.size(); ++at) {
+    if (budget.expired(r.budget_exhausted)) return;
+    if (verify_fits(order_[at], r)) return keep_unique(at, verify_fits);
+    if (keypoint_poor && !budget.expired(r.budget_exhausted) && dense_fits(order_[at], r)) {
+      r.dense_fallback = true;
+      return keep_unique(at, dense_fits);
+    }
+    if (search && !budget.expired(r.budget_exhausted) && search_fits(order_[at], r)) {
+      searched();
+      return keep_unique(at, search_fits);
     }
   }
 }

@@ -4,13 +4,15 @@
 // cell of the scan instead of its keypoints (a keypoint-poor scan), and searched by the
 // correlative search of the scan's vertical structure around each place's centre, ICP from
 // each of its poses (localizer/verify/correlative_search.hpp). In two rounds: the first places
-// of each first, then the rest. A pose that either accepts is refused when a later place fits
-// the scan elsewhere too (the voting's uniqueness test, over the places the fallback goes
-// through).
+// of each first, then the rest. Then the places that were not verified (DenseFallbackConfig::
+// rest_of_map), one at a time: verified, densely verified and searched. A pose that any of these
+// accepts is refused when a later place fits the scan elsewhere too (the voting's uniqueness
+// test, over the places the fallback goes through).
 // Scratch kept across scans; one scan at a time.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -34,8 +36,10 @@ class FallbackSearch {
 
   // The fallback for `scan` after its verifications through `verifier` failed: sets r's pose
   // (with r.dense_fallback / r.searched) when one is accepted; stops when the budget is spent.
-  void run(const PreparedCloud& scan, const LocalizerConfig& config, PlaceVerifier& verifier,
-           ScanBudget& budget, platform::WorkerPool& pool, LocalizeResult& r);
+  // `unverified`: the places not verified, in the order to try them (rest_of_map).
+  void run(const PreparedCloud& scan, std::span<const PlaceScore> unverified,
+           const LocalizerConfig& config, PlaceVerifier& verifier, ScanBudget& budget,
+           platform::WorkerPool& pool, LocalizeResult& r);
 
   // The search's residual gate: LocalizerConfig::search_accept_residual_m2, tightened to
   // search_accept_fit_ratio times the map's stored fit level where that is lower.
@@ -59,6 +63,7 @@ class FallbackSearch {
 
   const PlaceDbView& db_;
   FeatureConfig features_;
+  std::vector<PlaceScore> order_;  // the places verified, then the unverified ones
   CorrelativeSearch search_;
   double search_accept_residual_m2_;
   // The dense verification: one scan voxel per cell, their SHOT and positions.

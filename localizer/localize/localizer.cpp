@@ -88,8 +88,10 @@ struct Localizer::State {
   // Scratch, kept across calls.
   PreparedCloud prepared;
   std::vector<PlaceScore> candidates;
-  std::vector<PlaceScore> top;     // LocalizeResult::top_places
-  std::vector<PlaceScore> rivals;  // has_rival's candidates
+  std::vector<PlaceScore> top;         // LocalizeResult::top_places
+  std::vector<PlaceScore> rivals;      // has_rival's candidates
+  std::vector<PlaceScore> unverified;  // list_unverified's
+  std::vector<uint8_t> listed;         // per place: verified or in `unverified`
 
   State(const PlaceDbView& d, const FeatureConfig& f, IntensityChannel i, const LocalizerConfig& c,
         PlaceVoter& v, int workers)
@@ -148,6 +150,23 @@ struct Localizer::State {
       }
     }
     return false;
+  }
+
+  // The places not verified yet, for the fallback's rest of the map: in the voter's order (its
+  // candidates: not rejected, probability > 0), then the others by index.
+  void list_unverified() {
+    unverified.clear();
+    listed.assign(db.place_count(), 0);
+    for (const PlaceScore& p : verifier.tried()) listed[p.place] = 1;
+    voter.candidates(db.place_count(), rivals);
+    for (const PlaceScore& p : rivals) {
+      if (listed[p.place] != 0) continue;
+      listed[p.place] = 1;
+      unverified.push_back(p);
+    }
+    for (std::size_t p = 0; p < listed.size(); ++p) {
+      if (listed[p] == 0) unverified.push_back({static_cast<uint32_t>(p), 0.0});
+    }
   }
 
   // The vote's first answer into r: the best place and the top places.
@@ -263,7 +282,10 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
     if (!decided || below_min) break;
   }
   if (r.candidates_tried > 0) r.status = LocalizeStatus::kNotVerified;
-  if (!r.success) s.fallback.run(s.prepared, config_, s.verifier, s.budget, pool, r);
+  if (!r.success) {
+    if (config_.dense_fallback.rest_of_map) s.list_unverified();
+    s.fallback.run(s.prepared, s.unverified, config_, s.verifier, s.budget, pool, r);
+  }
   if (!r.success && r.budget_exhausted) r.status = LocalizeStatus::kBudgetExhausted;
   r.time_ms.total = ms_since(t_start);
   return r;

@@ -42,6 +42,13 @@ struct DenseFallbackConfig {
   // search at place 0-6 in 6 of 9 (of 120).
   int first_dense = 20;
   int first_searches = 8;
+  // Then the rest of the map: every place not verified yet, in the voter's order (those it gave
+  // no probability after them, by index), each verified, densely verified (a keypoint-poor scan)
+  // and searched in turn. A scan of a few dozen keypoints votes almost at random: on the
+  // development seeds 5 of the 8 scans that failed everything were localized when the places
+  // nearest their truth were verified, which the 120 voted ones did not hold. Only scans that
+  // failed everything above get here, so it changes no pose found before it.
+  bool rest_of_map = true;
 };
 
 // The uniqueness of a pose the verification accepted: the voter's next `competitors` best

@@ -91,6 +91,8 @@ void expect_same(const VehicleConfig& a, const VehicleConfig& b) {
   EXPECT_EQ(a.localize.localizer.uniqueness.competitors,
             b.localize.localizer.uniqueness.competitors);
   EXPECT_EQ(a.localize.localizer.search_every_scan, b.localize.localizer.search_every_scan);
+  EXPECT_EQ(a.localize.localizer.dense_fallback.rest_of_map,
+            b.localize.localizer.dense_fallback.rest_of_map);
   EXPECT_EQ(a.localize.localizer.search_accept_fit_ratio,
             b.localize.localizer.search_accept_fit_ratio);
   EXPECT_EQ(a.localize.localizer.search_accept_residual_m2,
@@ -152,6 +154,7 @@ localize:
   min_weakest_constraint: 0.001
   competitors: 5
   search_every_scan: false
+  rest_of_map: false
   search_fit_ratio: 2.5
   search_residual_m2: 0.04
   time_budget_ms: 800
@@ -198,6 +201,7 @@ warmup_scans: 4
   EXPECT_EQ(c.localize.localizer.min_weakest_constraint, 0.001);
   EXPECT_EQ(c.localize.localizer.uniqueness.competitors, 5);
   EXPECT_FALSE(c.localize.localizer.search_every_scan);
+  EXPECT_FALSE(c.localize.localizer.dense_fallback.rest_of_map);
   EXPECT_EQ(c.localize.localizer.search_accept_fit_ratio, 2.5);
   EXPECT_EQ(c.localize.localizer.search_accept_residual_m2, 0.04);
   EXPECT_EQ(c.localize.localizer.time_budget_ms, 800.0);
@@ -572,6 +576,7 @@ TEST(VehicleYaml, TheDocumentedExampleParsesToTheDefaults) {
                           "min_weakest_constraint:",
                           "competitors:",
                           "search_every_scan:",
+                          "rest_of_map:",
                           "search_fit_ratio:",
                           "search_residual_m2:",
                           "time_budget_ms:",

@@ -193,12 +193,12 @@ TEST_F(LocalizerParts, FallbackSearchFindsThePoseTheVerificationRefused) {
   FallbackSearch fallback(*view_, features_.features, config);
   ScanBudget unbounded;
   config.search_every_scan = false;  // enough keypoints, no search: nothing to do
-  fallback.run(scan, config, verifier, unbounded, *pool_, r);
+  fallback.run(scan, {}, config, verifier, unbounded, *pool_, r);
   EXPECT_FALSE(r.success);
   EXPECT_EQ(r.candidates_tried, 1);
 
   config.search_every_scan = true;  // the search's own gate (0.03 m^2) accepts the true fit
-  fallback.run(scan, config, verifier, unbounded, *pool_, r);
+  fallback.run(scan, {}, config, verifier, unbounded, *pool_, r);
   ASSERT_TRUE(r.success) << to_string(r.status);
   EXPECT_TRUE(r.searched);
   EXPECT_FALSE(r.dense_fallback);
@@ -206,6 +206,38 @@ TEST_F(LocalizerParts, FallbackSearchFindsThePoseTheVerificationRefused) {
   EXPECT_LE(r.icp_residual_m2, fallback.search_accept_residual_m2());
   EXPECT_LT(error_m(r, 199), 0.5);
   EXPECT_EQ(r.candidates_tried, 2);  // the verification and one searched place
+}
+
+// The scan's place was not among those verified: the rest of the map reaches it, verified with
+// the normal gates; without rest_of_map the fallback ends with the verified places.
+TEST_F(LocalizerParts, FallbackGoesOnToThePlacesNotVerified) {
+  PreparedCloud scan;
+  prepare(199, scan);
+  LocalizerConfig config;
+  config.search_every_scan = false;
+  PlaceVerifier verifier(*view_, shot(), features_.features, config);
+  verifier.set_scan(scan, Eigen::Vector3f::Zero());
+  LocalizeResult r;
+  ASSERT_FALSE(verifier.verify({index_of(0), 0.9}, config, *pool_, r, false));  // far away
+  FallbackSearch fallback(*view_, features_.features, config);
+  ScanBudget unbounded;
+  const std::vector<PlaceScore> unverified = {{index_of(94), 0.05}, {index_of(198), 0.01}};
+
+  LocalizeResult without = r;
+  config.dense_fallback.rest_of_map = false;
+  fallback.run(scan, unverified, config, verifier, unbounded, *pool_, without);
+  EXPECT_FALSE(without.success);
+  EXPECT_EQ(without.candidates_tried, 1);
+
+  config.dense_fallback.rest_of_map = true;
+  fallback.run(scan, unverified, config, verifier, unbounded, *pool_, r);
+  ASSERT_TRUE(r.success) << to_string(r.status);
+  EXPECT_EQ(r.place_id, 198u);
+  EXPECT_FALSE(r.searched);
+  EXPECT_FALSE(r.dense_fallback);
+  EXPECT_LE(r.icp_residual_m2, config.icp.accept_residual_m2);
+  EXPECT_LT(error_m(r, 199), 0.5);
+  EXPECT_EQ(r.candidates_tried, 3);  // place 0, then 94 and 198 of the rest
 }
 
 }  // namespace
