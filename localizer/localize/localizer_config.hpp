@@ -47,7 +47,8 @@ struct DenseFallbackConfig {
   // and searched in turn. A scan of a few dozen keypoints votes almost at random: on the
   // development seeds 5 of the 8 scans that failed everything were localized when the places
   // nearest their truth were verified, which the 120 voted ones did not hold. Only scans that
-  // failed everything above get here, so it changes no pose found before it.
+  // failed everything above get here, so it changes no pose found before it (its places may
+  // still be the rivals of one found near the end of the verified places).
   bool rest_of_map = true;
 };
 

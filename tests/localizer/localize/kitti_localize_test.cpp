@@ -385,10 +385,12 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
   EXPECT_EQ(r.described, r.keypoints);  // the counting voter never decides: every keypoint
   EXPECT_LT((r.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 
-  // Only one verification allowed: the wrong place is the last word. Its correlative search
-  // (every failing scan gets one) finds nothing acceptable 400 m from the scan either.
+  // Only one verification allowed and no rest of the map: the wrong place is the last word.
+  // Its correlative search (every failing scan gets one) finds nothing acceptable 400 m from
+  // the scan either.
   LocalizerConfig one;
   one.max_candidates = 1;
+  one.dense_fallback.rest_of_map = false;
   for (const bool search : {false, true}) {
     one.search_every_scan = search;
     Localizer single(db_->view(), f.features, f.intensity, one, voter, pool_->size());
@@ -400,6 +402,17 @@ TEST_F(KittiLocalize, VotingResumesAfterTheDecidedPlaceFailsVerification) {
     EXPECT_EQ(s.place_id, 198u);
     EXPECT_EQ(s.batches, 1);
   }
+  // With the rest of the map the places not verified follow, in the voter's order: 94 is
+  // verified there and accepted at its true pose, then 0 is tried as its rival.
+  one.dense_fallback.rest_of_map = true;
+  Localizer rest(db_->view(), f.features, f.intensity, one, voter, pool_->size());
+  const LocalizeResult t = rest.localize(query(95), {}, Eigen::Vector3f::Zero(), *pool_);
+  ASSERT_TRUE(t.success) << to_string(t.status);
+  EXPECT_EQ(t.place_id, 94u);
+  EXPECT_FALSE(t.searched);
+  EXPECT_FALSE(t.dense_fallback);
+  EXPECT_EQ(t.candidates_tried, 4);  // 198, its search, 94, the rival 0
+  EXPECT_LT((t.T_map_base.translation() - poses_->at(95).translation()).norm(), 0.1);
 }
 
 // The probe before each verification's ICP: the wrong place the voter sends first is refused by
