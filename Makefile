@@ -53,7 +53,7 @@ demo: build
 	$(ISHOT) eval-localization --db $(DEMO)/map.ishotdb --model $(DEMO)/model.yaml \
 	  --intensity $(DEMO)/intensity.yaml --out $(DEMO)/results --plots \
 	  --scans $(DEMO)/small/test/gator $(DEMO)/small/test/pole $(DEMO)/small/test/occlusion \
-	  $(DEMO)/small/test/offroute $(DEMO)/small/test/changed
+	  $(DEMO)/small/test/offroute $(DEMO)/small/test/changed $(DEMO)/small/test/dual
 	$(ISHOT) plot-map $(DEMO)/map.ishotdb --out $(DEMO)/results/map.png
 	$(ISHOT) replay $(DEMO)/small/test/gator/scan_000.pcap --db $(DEMO)/map.ishotdb \
 	  --model $(DEMO)/model.yaml --intensity $(DEMO)/intensity.yaml --no-health \

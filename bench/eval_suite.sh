@@ -2,21 +2,22 @@
 # The multi-seed evaluation: for every seed, simulate the scenario, calibrate the intensity,
 # build the map, fit the voting model and evaluate the localization pipelines on the gator,
 # pole and occlusion sets (the paper's; the "overall" rows) and, where the scenario has them, on
-# the offroute and changed sets apart (results-offroute/, results-changed/); then one table per
-# seed and the mean and minimum over the seeds.
+# the offroute, changed and dual sets apart (results-offroute/, results-changed/, results-dual/);
+# then one table per seed and the mean and minimum over the seeds.
 #
 #   bench/eval_suite.sh --ishot build/tools/ishot --scenario paper --seeds 11,12,13 --out DIR \
 #     [--pipelines ishot-voting,shot-global] [--time-budget-ms MS] [--threads N]
 #
 # DIR/seed-<S>/ holds the scenario, intensity.yaml, map.ishotdb, model.yaml and results/
-# (eval-localization's results.json and scans.csv), results-offroute/ and results-changed/; a
-# seed whose results.json exists is not run again. DIR/suite.json has every seed's overall row
-# per pipeline and the mean and minimum, and the offroute and changed rows.
+# (eval-localization's results.json and scans.csv), results-offroute/, results-changed/ and
+# results-dual/; a seed whose results.json exists is not run again. DIR/suite.json has every
+# seed's overall row per pipeline and the mean and minimum, and the offroute, changed and dual
+# rows.
 # Needs python3 (standard library only) for the tables.
 set -euo pipefail
 
 usage() {
-  sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 }
 
@@ -75,7 +76,7 @@ for seed in "${seed_list[@]}"; do
   step "$d/eval.log" "$ishot" eval-localization --db "$d/map.ishotdb" --model "$d/model.yaml" \
     --intensity "$d/intensity.yaml" "${eval_options[@]}" --out "$d/results" \
     --scans "$s/test/gator" "$s/test/pole" "$s/test/occlusion"
-  for apart in offroute changed; do
+  for apart in offroute changed dual; do
     [[ -d "$s/test/$apart" ]] || continue
     step "$d/eval-$apart.log" "$ishot" eval-localization --db "$d/map.ishotdb" \
       --model "$d/model.yaml" --intensity "$d/intensity.yaml" "${eval_options[@]}" \
@@ -89,7 +90,7 @@ out, seeds = sys.argv[1], sys.argv[2:]
 keys = ["success_rate", "wrong_poses", "median_s", "p99_s", "max_s", "budget_exhausted",
         "median_translation_error_m", "median_rotation_error_deg"]
 rows = {}  # pipeline -> seed -> overall row
-apart = {"offroute": {}, "changed": {}}  # set -> pipeline -> seed -> its row, coverage bins
+apart = {"offroute": {}, "changed": {}, "dual": {}}  # set -> pipeline -> seed -> row, coverage bins
 for seed in seeds:
     with open(f"{out}/seed-{seed}/results/results.json") as f:
         for pipeline, sets in json.load(f)["pipelines"].items():

@@ -64,6 +64,7 @@ struct Scan {
   std::vector<Occluder> occluders;
   std::vector<RemovedBox> removed;  // the changed set: world objects gone since the mapping
   double packet_loss = 0.0, packet_reorder = 0.0;  // NetworkConfig's, for this scan
+  bool dual_return = false;
 };
 
 struct Job {
@@ -228,12 +229,13 @@ std::vector<Occluder> place_occluders(const World& world, const Vector2d& at,
 }
 
 // The scan sets a scenario writes, in order: the paper's four always (their folders even when
-// empty), offroute and changed only when they have scans.
+// empty), offroute, changed and dual only when they have scans.
 std::vector<std::pair<std::string, const ScanSetConfig*>> written_sets(const ScenarioConfig& c) {
   std::vector<std::pair<std::string, const ScanSetConfig*>> sets{
       {"train", &c.train}, {"gator", &c.gator}, {"pole", &c.pole}, {"occlusion", &c.occlusion}};
   if (c.offroute.scans > 0) sets.emplace_back("offroute", &c.offroute);
   if (c.changed.scans > 0) sets.emplace_back("changed", &c.changed);
+  if (c.dual.scans > 0) sets.emplace_back("dual", &c.dual);
   return sets;
 }
 
@@ -391,6 +393,7 @@ ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed) {
       c.occlusion.scans = 4;
       c.offroute.scans = 6;
       c.changed.scans = 6;
+      c.dual.scans = 4;
       break;
     case ScenarioSize::kPaper:
       c.world = world_for(400.0);
@@ -401,6 +404,7 @@ ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed) {
       c.occlusion.scans = 31;
       c.offroute.scans = 30;
       c.changed.scans = 30;
+      c.dual.scans = 20;
       break;
   }
   c.pole.clearance_m = 1.0;  // a person holding a pole, no vehicle
@@ -457,6 +461,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
         s.T_world_base = pose_on_terrain(world, p.x(), p.y(), s.yaw_rad, c.route);
       }
       if (occluded) s.occluders = place_occluders(world, p, c, hash_key(key, 0xC0));
+      s.dual_return = set.dual_return;
       if (i % 2 == 1) {
         s.packet_loss = set.odd_scans_packet_loss;
         s.packet_reorder = set.odd_scans_packet_reorder;
@@ -476,6 +481,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   // Last: the other sets' recordings keep their seeds.
   add_set("offroute", c.offroute, 5);
   add_set("changed", c.changed, 6);
+  add_set("dual", c.dual, 7);
 
   // Jobs: the mapping drive first (the longest), then the rest.
   std::vector<std::unique_ptr<Job>> jobs;
@@ -507,6 +513,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
     if (s.set == "pole") {
       job->recording.mount.base_mount_translation_m = {0.0, 0.0, s.sensor_height_m};
     }
+    if (s.dual_return) job->recording.lidar.return_mode = SimReturnMode::kDual;
     job->recording.network.data_loss_probability = s.packet_loss;
     job->recording.network.data_reorder_probability = s.packet_reorder;
     if (!s.removed.empty()) {
@@ -584,20 +591,21 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
   {
     std::ofstream csv(out / "truth" / "scans.csv");
     csv << "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders,"
-           "removed,lost_packets,reordered_packets\n";
+           "removed,lost_packets,reordered_packets,returns\n";
     for (std::size_t i = 0; i < scans.size(); ++i) {
       const Scan& s = scans[i];
       const RecordingSummary& summary = jobs[2 + i]->summary;
       const Eigen::Vector3d t = s.T_world_base.translation();
       char line[200];
       std::snprintf(
-          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu,%zu,%llu,%llu\n",
+          line, sizeof(line), "%s,%d,%.3f,%.3f,%.3f,%.2f,%.3f,%.3f,%.3f,%zu,%zu,%llu,%llu,%s\n",
           s.set.c_str(), s.index, t.x(), t.y(), t.z(), s.yaw_rad * 180.0 / kPi,
           s.set == "pole" ? s.sensor_height_m : c.recording.mount.base_mount_translation_m.z(),
           sampler.distance_to_route_m(t.head<2>()), sampler.route_visibility(t.head<2>()),
           s.occluders.size(), s.removed.size(),
           static_cast<unsigned long long>(summary.lost_data_packets),
-          static_cast<unsigned long long>(summary.reordered_data_packets));
+          static_cast<unsigned long long>(summary.reordered_data_packets),
+          s.dual_return ? "dual" : "strongest");
       csv << line;
     }
   }
@@ -610,6 +618,7 @@ ScenarioReport generate_scenario(const ScenarioConfig& c, const std::filesystem:
                                        : s.set == "pole"     ? std::array<uint8_t, 3>{255, 105, 180}
                                        : s.set == "offroute" ? std::array<uint8_t, 3>{0, 120, 255}
                                        : s.set == "changed"  ? std::array<uint8_t, 3>{255, 200, 0}
+                                       : s.set == "dual"     ? std::array<uint8_t, 3>{0, 190, 190}
                                                              : std::array<uint8_t, 3>{220, 0, 220};
     overlays.markers.push_back({s.T_world_base.translation().head<2>(), rgb, 4});
   }

@@ -4,7 +4,8 @@
 // gator (vehicle, within 10 m of the mapping route, random heading), pole (no vehicle, sensor
 // levelled at 0.8-2.5 m), occlusion (next to structures, with people and crates close by that
 // the map does not have), offroute (vehicle, 8-15 m from every part of the mapping route) and
-// changed (vehicle, near the route, on a site whose movable things changed since the mapping).
+// changed (vehicle, near the route, on a site whose movable things changed since the mapping)
+// and dual (vehicle, near the route, recorded in dual-return mode).
 // Output layout: docs/simulator.md. Same config -> same bytes.
 #include <cstdint>
 #include <filesystem>
@@ -40,6 +41,9 @@ struct ScanSetConfig {
   // this share arriving after the next (NetworkConfig; truth/scans.csv counts both per scan).
   double odd_scans_packet_loss = 0.0;
   double odd_scans_packet_reorder = 0.0;
+  // Recorded in the VLP-16's dual-return mode (each firing's strongest and last echo; the
+  // second strongest when they are one), not in the mapping drive's strongest-return mode.
+  bool dual_return = false;
 };
 
 struct ScenarioConfig {
@@ -65,6 +69,10 @@ struct ScenarioConfig {
   // with scans > 0.
   ScanSetConfig changed{
       .scans = 0, .odd_scans_packet_loss = 0.001, .odd_scans_packet_reorder = 0.001};
+  // Vehicle scans near the route (as gator) recorded in dual-return mode: about twice the
+  // points, the second echoes off edges, foliage and through gaps, against a map recorded with
+  // the strongest return. Made only with scans > 0.
+  ScanSetConfig dual{.scans = 0, .dual_return = true};
   SiteChangeConfig site_changes;
   double pole_height_min_m = 0.8;
   double pole_height_max_m = 2.5;
@@ -74,7 +82,7 @@ struct ScenarioConfig {
 };
 
 // The preset of a size: tiny (unit tests, seconds), small (the demo), paper (438 places' worth,
-// 58/41/31 test scans, 30 offroute and 30 changed).
+// 58/41/31 test scans, 30 offroute, 30 changed and 20 dual).
 [[nodiscard]] ScenarioConfig scenario_preset(ScenarioSize size, uint64_t seed);
 
 struct ScenarioReport {

@@ -291,7 +291,7 @@ TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   std::getline(csv, line);
   EXPECT_EQ(line,
             "set,scan,x,y,z,yaw_deg,sensor_height_m,route_distance_m,route_visibility,occluders,"
-            "removed,lost_packets,reordered_packets");
+            "removed,lost_packets,reordered_packets,returns");
   int offroute = 0;
   std::vector<double> hidden, open;  // the route visibility of the odd and the even scans
   while (std::getline(csv, line)) {
@@ -361,6 +361,62 @@ TEST(Scenario, ChangedScansSeeASiteThatChangedSinceTheMapping) {
     EXPECT_GE(occluders, 1 + 1) << line;  // a person and a new arrival, at least
   }
   EXPECT_EQ(changed, 2);
+}
+
+// The dual set: vehicle scans recorded in dual-return mode, which the driver reads as such: one
+// point per echo, so besides the echoes that are both strongest and last (most surfaces) it has
+// the second echoes (edges, gaps), which a strongest-return scan lacks; the other sets keep their
+// bytes, and truth/scans.csv says which returns each scan has.
+TEST(Scenario, DualScansAreRecordedInDualReturnMode) {
+  const auto root = test::temp_dir();
+  ScenarioConfig c = minimal(4, 2);
+  (void)generate_scenario(c, root / "without");
+  EXPECT_FALSE(std::filesystem::exists(root / "without/test/dual"));
+  c.dual.scans = 1;
+  (void)generate_scenario(c, root / "with");
+  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
+            read_all(root / "without/test/occlusion/scan_000.pcap"));
+  EXPECT_EQ(read_ground_truth(root / "with/test/dual/ground_truth.csv").size(), 1u);
+  struct Count {
+    std::string mode;
+    uint64_t points = 0, both = 0, not_both = 0;
+  };
+  const auto count = [](const std::filesystem::path& pcap) {
+    Count n;
+    driver::CaptureReplay replay(pcap);
+    const driver::CaptureSummary s = replay.run([&](uint64_t, const driver::PointCloud& cloud) {
+      for (std::size_t i = 0; i < cloud.size(); ++i) {
+        ++n.points;
+        ++(cloud.return_flags[i] == driver::kReturnBoth ? n.both : n.not_both);
+      }
+    });
+    EXPECT_EQ(s.malformed_packets, 0u) << pcap;
+    EXPECT_EQ(s.lost_packets, 0u) << pcap;
+    n.mode = s.return_mode;
+    return n;
+  };
+  const Count dual = count(root / "with/test/dual/scan_000.pcap");
+  const Count single = count(root / "with/test/occlusion/scan_000.pcap");
+  EXPECT_EQ(dual.mode, "dual");
+  EXPECT_EQ(single.mode, "strongest");
+  EXPECT_GT(dual.both, 0.8 * static_cast<double>(dual.points));  // one echo: flagged both
+  EXPECT_GT(dual.not_both, 100u);  // strongest, last or second of a firing with two echoes
+  EXPECT_EQ(single.both, 0u);      // strongest-return mode flags every point strongest
+  EXPECT_GT(single.points, 10000u);
+  std::printf("dual scan: %llu points, %llu of two-echo firings; strongest scan: %llu points\n",
+              static_cast<unsigned long long>(dual.points),
+              static_cast<unsigned long long>(dual.not_both),
+              static_cast<unsigned long long>(single.points));
+  std::ifstream csv(root / "with/truth/scans.csv");
+  std::string line;
+  std::getline(csv, line);
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    const std::string returns = line.substr(line.rfind(',') + 1);
+    EXPECT_EQ(returns, line.rfind("dual,", 0) == 0 ? "dual" : "strongest") << line;
+  }
+  EXPECT_EQ(rows, 3);  // train, occlusion, dual
 }
 
 }  // namespace
