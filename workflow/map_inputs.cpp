@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <span>
 #include <sstream>
 
 #include "config/mount_yaml.hpp"
@@ -114,17 +115,21 @@ MapDrive cut_map_drive(const fs::path& pcap, const calib::MountModel& mount,
   const pipeline::AssemblyReport report = pipeline::assemble_stream(
       pcap, mount, &trajectory, drive_config, [&](const pipeline::AssembledCloud& chunk) {
         const auto& p = chunk.points;
-        const std::size_t n = p.x.size();
+        // The chunk's own points: its arrays have the chunk's capacity, and past its size (the
+        // last chunk of a drive is partly filled) they still hold the previous chunk's points.
+        const std::size_t n = chunk.size();
         raw.resize(n);
         cal.resize(n);
         for (std::size_t i = 0; i < n; ++i) {
           raw[i] = static_cast<float>(p.intensity_raw[i]);
           cal[i] = calibrated_intensity(lut, p.ring[i], p.intensity_raw[i]);
         }
-        cutter.add({p.x, p.y, p.z, raw, cal, p.t_ns});
+        const auto first = [n](const auto& v) { return std::span(v.data(), n); };
+        cutter.add({first(p.x), first(p.y), first(p.z), raw, cal, first(p.t_ns)});
         // Bounded memory: places whose window closed a second before this chunk are compacted.
         if (n > 0) {
-          cutter.flush_until(*std::min_element(p.t_ns.begin(), p.t_ns.end()) - platform::kNsPerS);
+          cutter.flush_until(*std::min_element(p.t_ns.begin(), p.t_ns.begin() + n) -
+                             platform::kNsPerS);
         }
       });
   out.points = report.points_out;

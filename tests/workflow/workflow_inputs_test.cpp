@@ -7,6 +7,8 @@
 #include <fstream>
 #include <string>
 
+#include "calib/trajectory.hpp"
+#include "config/mount_yaml.hpp"
 #include "localizer/place_db/place_db.hpp"
 #include "tests/support/temp_dir.hpp"
 #include "tests/support/tiny_map.hpp"
@@ -74,6 +76,21 @@ TEST(ReadScan, ARecordedScanIsAssembledWithItsMount) {
   EXPECT_GT(scan.viewpoint.z(), 0.5f);
   s.mount = map.dir / "no-such-mount.yaml";
   expect_input_error(s, nullptr, "no-such-mount.yaml");
+}
+
+// The mapping drive's points reach the place cutter once each: as many offered to it as the
+// drive assembled (the last chunk of a drive is partly filled; the rest of its arrays are stale).
+TEST(CutMapDrive, OffersEveryAssembledPointOnce) {
+  if (!fs::exists(ishot::test::ishot_binary())) GTEST_SKIP() << "no ishot binary";
+  const ishot::test::TinyMap m = ishot::test::tiny_map();
+  ASSERT_TRUE(m.ok()) << m.log;
+  const fs::path map = m.dir / "map";
+  const ishot::workflow::MapDrive drive = ishot::workflow::cut_map_drive(
+      map / "drive.pcap", ishot::config::read_mount_yaml(map / "mount.yaml"),
+      ishot::calib::read_tum(map / "trajectory.tum"), nullptr, {});
+  EXPECT_GT(drive.points, 100000u);
+  EXPECT_EQ(drive.cut_stats.points, drive.points);
+  EXPECT_FALSE(drive.places.empty());
 }
 
 TEST(KeypointSpread, BoundsTheMeanAndAddsUpToTheDatabase) {

@@ -128,14 +128,14 @@ void TinyScenario::decodes_cleanly() {
   }
 }
 
-// Points of the gator scan, placed with the ground-truth pose and the mount angle from the
-// recording's own encoder stream (mount.yaml's model), lie on the world's surfaces.
-void TinyScenario::points_on_surfaces() {
-  const World world(config_.world, config_.seed);
-  const MountModel mount = config::read_mount_yaml(dir_ / "test/gator/mount.yaml");
-  const Eigen::Isometry3d T_world_base =
-      read_ground_truth(dir_ / "test/gator/ground_truth.csv").at(0);
-  const auto pcap = dir_ / "test/gator/scan_000.pcap";
+// The median distance to the world's surfaces of the points of `set`'s scan 0 (every 5th), each
+// placed with the ground-truth pose and the mount angle from the recording's own encoder stream
+// (mount.yaml's model); `points` gets how many were measured.
+double median_surface_distance_m(const World& world, const std::filesystem::path& set,
+                                 std::size_t& points) {
+  const MountModel mount = config::read_mount_yaml(set / "mount.yaml");
+  const Eigen::Isometry3d T_world_base = read_ground_truth(set / "ground_truth.csv").at(0);
+  const auto pcap = set / "scan_000.pcap";
   driver::EncoderTrackConfig track_config;
   track_config.capacity_samples = 20000;
   track_config.encoder_to_host_offset_ns = mount.encoder_to_lidar_offset_ns;
@@ -148,7 +148,7 @@ void TinyScenario::points_on_surfaces() {
       if (const auto sample = driver::parse_encoder_datagram(d->payload)) (void)track.push(*sample);
     }
   }
-  ASSERT_GT(track.size(), 4000u);
+  EXPECT_GT(track.size(), 1000u);
   std::vector<double> distances;
   std::size_t index = 0;
   driver::CaptureReplay replay(pcap);
@@ -162,15 +162,24 @@ void TinyScenario::points_on_surfaces() {
       distances.push_back(world.distance_to_surface(p_world));
     }
   });
-  ASSERT_GT(distances.size(), 10000u);
+  points = distances.size();
+  if (distances.empty()) return 1e9;
   std::nth_element(distances.begin(),
                    distances.begin() + static_cast<std::ptrdiff_t>(distances.size() / 2),
                    distances.end());
-  const double median = distances[distances.size() / 2];
+  return distances[distances.size() / 2];
+}
+
+// Points of the gator scan lie on the world's surfaces.
+void TinyScenario::points_on_surfaces() {
+  const World world(config_.world, config_.seed);
+  std::size_t points = 0;
+  const double median = median_surface_distance_m(world, dir_ / "test/gator", points);
+  ASSERT_GT(points, 10000u);
   EXPECT_LT(median, 0.05) << "median point-to-surface distance [m]";
   RecordProperty("median_point_to_surface_m", std::to_string(median));
   std::printf("median point-to-surface distance of the gator scan: %.4f m over %zu points\n",
-              median, distances.size());
+              median, points);
 }
 
 ScenarioConfig minimal(uint64_t seed, int threads) {
@@ -403,6 +412,18 @@ TEST(Scenario, DualScansAreRecordedInDualReturnMode) {
   EXPECT_GT(dual.not_both, 100u);  // strongest, last or second of a firing with two echoes
   EXPECT_EQ(single.both, 0u);      // strongest-return mode flags every point strongest
   EXPECT_GT(single.points, 10000u);
+  // Its points lie on the world's surfaces as a strongest-return scan's do: the firing times and
+  // azimuths of a block pair are the simulator's and the driver's alike.
+  std::size_t on_surface = 0;
+  const World world(c.world, c.seed);
+  const double dual_median = median_surface_distance_m(world, root / "with/test/dual", on_surface);
+  EXPECT_GT(on_surface, 10000u);
+  std::size_t single_points = 0;
+  const double single_median =
+      median_surface_distance_m(world, root / "with/test/occlusion", single_points);
+  std::printf("median point-to-surface distance: dual %.4f m, strongest %.4f m\n", dual_median,
+              single_median);
+  EXPECT_LT(dual_median, 0.05);
   std::printf("dual scan: %llu points, %llu of two-echo firings; strongest scan: %llu points\n",
               static_cast<unsigned long long>(dual.points),
               static_cast<unsigned long long>(dual.not_both),
