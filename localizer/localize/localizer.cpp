@@ -158,7 +158,7 @@ struct Localizer::State {
     unverified.clear();
     listed.assign(db.place_count(), 0);
     for (const PlaceScore& p : verifier.tried()) listed[p.place] = 1;
-    voter.candidates(db.place_count(), rivals);
+    voter.candidates(db.place_count(), rivals);  // has_rival's scratch, unused until a pose
     for (const PlaceScore& p : rivals) {
       if (listed[p.place] != 0) continue;
       listed[p.place] = 1;
