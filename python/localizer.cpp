@@ -91,7 +91,7 @@ void add_localizer(py::module_& m) {
                        const std::optional<std::string>& intensity, uint64_t seed, int threads,
                        double xi, int max_candidates, double time_budget_ms, double max_slack,
                        double min_constraint, double max_free_space_violation, int competitors,
-                       bool search_every_scan) {
+                       bool search_every_scan, bool rest_of_map) {
              Knobs k;
              k.seed = seed;
              k.threads = threads;
@@ -103,6 +103,7 @@ void add_localizer(py::module_& m) {
              k.config.max_free_space_violation = max_free_space_violation;
              k.config.uniqueness.competitors = competitors;
              k.config.search_every_scan = search_every_scan;
+             k.config.dense_fallback.rest_of_map = rest_of_map;
              return std::make_unique<Localizer>(db, model, intensity, k);
            }),
            py::arg("db"), py::arg("model") = py::none(), py::arg("intensity") = py::none(),
@@ -113,7 +114,8 @@ void add_localizer(py::module_& m) {
            py::arg("min_constraint") = d.config.min_weakest_constraint,
            py::arg("max_free_space_violation") = d.config.max_free_space_violation,
            py::arg("competitors") = d.config.uniqueness.competitors,
-           py::arg("search_every_scan") = d.config.search_every_scan)
+           py::arg("search_every_scan") = d.config.search_every_scan,
+           py::arg("rest_of_map") = d.config.dense_fallback.rest_of_map)
       .def("localize", &Localizer::localize, py::arg("points"), py::arg("mount") = py::none(),
            "One scan: an N x 4 array (x, y, z [m], intensity) in the sensor's frame, or the path "
            "of a recorded static scan (.pcap; mount: its mount YAML, default beside it). A dict "
