@@ -258,6 +258,20 @@ TEST(Scenario, OcclusionScansHaveCloseOccludersTheMapLacks) {
 namespace ishot::sim {
 namespace {
 
+// `c` generated into root/without, then with `add` putting a set into it into root/with: that set
+// is drawn last, so the occlusion scan keeps its bytes.
+template <class Add>
+void generate_without_and_with(ScenarioConfig c, const std::filesystem::path& root,
+                               const std::string& set, Add add) {
+  (void)generate_scenario(c, root / "without");
+  EXPECT_FALSE(std::filesystem::exists(root / "without/test" / set));
+  add(c);
+  (void)generate_scenario(c, root / "with");
+  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
+            read_all(root / "without/test/occlusion/scan_000.pcap"))
+      << set;
+}
+
 // The offroute set: vehicle scans 8-15 m from every part of the mapping route, which the other
 // sets do not feel (their recordings keep their bytes).
 TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
@@ -265,12 +279,8 @@ TEST(Scenario, OffrouteScansStandOffTheMappingRoute) {
   ScenarioConfig c = minimal(9, 2);
   c.world = scenario_preset(ScenarioSize::kSmall, 9).world;  // enough structures to hide behind
   c.route.max_length_m = 60.0;
-  (void)generate_scenario(c, root / "without");
-  EXPECT_FALSE(std::filesystem::exists(root / "without/test/offroute"));
-  c.offroute.scans = 3;
-  (void)generate_scenario(c, root / "with");
-  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
-            read_all(root / "without/test/occlusion/scan_000.pcap"));
+  generate_without_and_with(c, root, "offroute",
+                            [](ScenarioConfig& with) { with.offroute.scans = 3; });
 
   std::vector<Eigen::Vector2d> route;  // the mapping drive's positions, every 0.1 s
   {
@@ -334,15 +344,12 @@ TEST(Scenario, ChangedScansSeeASiteThatChangedSinceTheMapping) {
   ScenarioConfig c = minimal(9, 2);
   c.world = scenario_preset(ScenarioSize::kSmall, 9).world;  // parked vehicles and containers
   c.route.max_length_m = 60.0;
-  (void)generate_scenario(c, root / "without");
-  EXPECT_FALSE(std::filesystem::exists(root / "without/test/changed"));
-  c.changed.scans = 2;
-  c.site_changes.changed_min = c.site_changes.changed_max = 1.0;  // every movable thing in view
-  c.site_changes.view_m = 200.0;
-  c.changed.odd_scans_packet_loss = c.changed.odd_scans_packet_reorder = 0.02;  // ~20 each
-  (void)generate_scenario(c, root / "with");
-  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
-            read_all(root / "without/test/occlusion/scan_000.pcap"));
+  generate_without_and_with(c, root, "changed", [](ScenarioConfig& with) {
+    with.changed.scans = 2;
+    with.site_changes.changed_min = with.site_changes.changed_max = 1.0;  // all movable in view
+    with.site_changes.view_m = 200.0;
+    with.changed.odd_scans_packet_loss = with.changed.odd_scans_packet_reorder = 0.02;  // ~20
+  });
   EXPECT_EQ(read_ground_truth(root / "with/test/changed/ground_truth.csv").size(), 2u);
   std::ifstream csv(root / "with/truth/scans.csv");
   std::string line;
@@ -379,12 +386,7 @@ TEST(Scenario, ChangedScansSeeASiteThatChangedSinceTheMapping) {
 TEST(Scenario, DualScansAreRecordedInDualReturnMode) {
   const auto root = test::temp_dir();
   ScenarioConfig c = minimal(4, 2);
-  (void)generate_scenario(c, root / "without");
-  EXPECT_FALSE(std::filesystem::exists(root / "without/test/dual"));
-  c.dual.scans = 1;
-  (void)generate_scenario(c, root / "with");
-  EXPECT_EQ(read_all(root / "with/test/occlusion/scan_000.pcap"),
-            read_all(root / "without/test/occlusion/scan_000.pcap"));
+  generate_without_and_with(c, root, "dual", [](ScenarioConfig& with) { with.dual.scans = 1; });
   EXPECT_EQ(read_ground_truth(root / "with/test/dual/ground_truth.csv").size(), 1u);
   struct Count {
     std::string mode;
