@@ -283,7 +283,7 @@ LocalizeResult Localizer::localize(const Cloud& scan, std::span<const float> int
   }
   if (r.candidates_tried > 0) r.status = LocalizeStatus::kNotVerified;
   if (!r.success) {
-    if (config_.dense_fallback.rest_of_map) s.list_unverified();
+    s.list_unverified();  // the fallback's to use (DenseFallbackConfig::rest_of_map) or not
     s.fallback.run(s.prepared, s.unverified, config_, s.verifier, s.budget, pool, r);
   }
   if (!r.success && r.budget_exhausted) r.status = LocalizeStatus::kBudgetExhausted;

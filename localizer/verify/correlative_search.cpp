@@ -170,7 +170,7 @@ void CorrelativeSearch::run(const Cloud& scan, const Normals& scan_normals, cons
       search_yaw(static_cast<int>(k), n, ox, oy, centre_m, scratch_[worker]);
     }
   };
-  if (pool != nullptr && pool->size() > 1) {
+  if (pool != nullptr) {
     pool->parallel_for(static_cast<std::size_t>(yaws), 4, run_yaws);
   } else {
     run_yaws(0, static_cast<std::size_t>(yaws), 0);
